@@ -1,0 +1,1 @@
+//! Small shared helpers: file reading with typed errors, hashing of inputs.
