@@ -6,17 +6,31 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod drive;
+
 #[derive(Debug, Parser)]
-#[command(name = "cpt-arena", version, about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller")]
+#[command(
+    name = "cpt-arena",
+    version,
+    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Drive the robot open loop and compare commanded with achieved motion.
+    Drive(drive::DriveArgs),
+    /// Measure the robot as you would before real trials: PWM sweep and speed table.
+    Calibrate(drive::CalibrateArgs),
+}
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    match cli.command {}
+    match cli.command {
+        Command::Drive(args) => drive::run_drive(args),
+        Command::Calibrate(args) => drive::run_calibrate(args),
+    }
 }

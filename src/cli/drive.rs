@@ -1,0 +1,169 @@
+//! `cpt-arena drive` and `cpt-arena calibrate`: the robot on its own, open loop.
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use clap::Args;
+
+use crate::arena::Arena;
+use crate::robot::{BodyVelocity, Robot};
+use crate::world;
+
+/// The shipped robot, used when `--robot` is not given.
+pub const DEFAULT_ROBOT: &str = "robots/mecanum.urdf";
+
+#[derive(Debug, Args)]
+pub struct DriveArgs {
+    /// Arena file (TOML).
+    #[arg(long)]
+    pub arena: PathBuf,
+    /// Robot URDF (with its TOML beside it) or robot TOML.
+    #[arg(long, default_value = DEFAULT_ROBOT)]
+    pub robot: PathBuf,
+    /// Body-frame command VX,VY,WZ in m/s, m/s, rad/s (x forward, y left).
+    #[arg(long, value_parser = parse_velocity, allow_hyphen_values = true)]
+    pub velocity: BodyVelocity,
+    /// How long to drive, s.
+    #[arg(long)]
+    pub duration: f64,
+    /// Index of the arena's start pose to start from.
+    #[arg(long, default_value_t = 0)]
+    pub start: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Robot URDF (with its TOML beside it) or robot TOML.
+    #[arg(long, default_value = DEFAULT_ROBOT)]
+    pub robot: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_velocity(s: &str) -> Result<BodyVelocity, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "expected VX,VY,WZ (three numbers separated by commas), got `{s}`"
+        ));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse::<f64>()
+            .map_err(|_| format!("`{p}` is not a number"))?;
+        if !slot.is_finite() {
+            return Err(format!("`{p}` is not a finite number"));
+        }
+    }
+    Ok(BodyVelocity::new(v[0], v[1], v[2]))
+}
+
+pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
+    let arena = Arena::load(&args.arena)?;
+    let robot = Robot::load(&args.robot)?;
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        bail!("--duration must be a positive number of seconds, got {}", args.duration);
+    }
+    if args.duration > arena.time_limit_s.max(3600.0) {
+        bail!("--duration {} s is longer than an hour", args.duration);
+    }
+    let Some(&start) = arena.starts.get(args.start) else {
+        bail!(
+            "--start {}: {} has {} start pose(s)",
+            args.start,
+            args.arena.display(),
+            arena.starts.len()
+        );
+    };
+    let report = world::drive(&arena, &robot, start, args.velocity, args.duration)
+        .with_context(|| format!("cannot place {} in the arena", args.robot.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let r = &report;
+    println!(
+        "drive {} in {} for {:.3} s",
+        args.robot.display(),
+        args.arena.display(),
+        r.duration_s
+    );
+    println!(
+        "  command (body)         vx {:+.4} m/s  vy {:+.4} m/s  wz {:+.4} rad/s",
+        r.command[0], r.command[1], r.command[2]
+    );
+    println!(
+        "  PWM FL FR RL RR        {} {} {} {}",
+        r.pwm[0], r.pwm[1], r.pwm[2], r.pwm[3]
+    );
+    println!(
+        "  commanded displacement dx {:+.4} m  dy {:+.4} m  |d| {:.4} m",
+        r.commanded_displacement_m[0],
+        r.commanded_displacement_m[1],
+        r.commanded_displacement_m[0].hypot(r.commanded_displacement_m[1])
+    );
+    println!(
+        "  achieved displacement  dx {:+.4} m  dy {:+.4} m  |d| {:.4} m",
+        r.achieved_displacement_m[0],
+        r.achieved_displacement_m[1],
+        r.achieved_displacement_m[0].hypot(r.achieved_displacement_m[1])
+    );
+    println!(
+        "  along / commanded      {:.4}   cross-track {:+.4} m",
+        r.along_ratio, r.cross_track_m
+    );
+    println!(
+        "  heading drift          {:+.5} rad ({:+.3} deg)",
+        r.heading_drift_rad,
+        r.heading_drift_rad.to_degrees()
+    );
+    println!(
+        "  mean slip (m/s)        FL {:.5}  FR {:.5}  RL {:.5}  RR {:.5}",
+        r.mean_slip_mps[0], r.mean_slip_mps[1], r.mean_slip_mps[2], r.mean_slip_mps[3]
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let robot = Robot::load(&args.robot)?;
+    let cal = world::calibrate(&robot);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&cal)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("calibration of {}", args.robot.display());
+    for note in &robot.geometry.notes {
+        println!("  note: {note}");
+    }
+    println!(
+        "  dead band: the robot first moves at PWM {}; full PWM gives {:.3} m/s forward",
+        cal.deadband_pwm, cal.max_forward_speed_mps
+    );
+    println!();
+    println!("  PWM (all wheels)  wheel rad/s  forward m/s");
+    for row in &cal.pwm_sweep {
+        println!(
+            "  {:>16}  {:>11.3}  {:>11.4}",
+            row.pwm, row.wheel_speed_rad_s, row.forward_speed_mps
+        );
+    }
+    println!();
+    println!("  direction  commanded m/s  achieved m/s  ratio   dir. error deg  mean slip m/s");
+    for row in &cal.speeds {
+        println!(
+            "  {:<9}  {:>13.3}  {:>12.4}  {:>5.3}  {:>14.2}  {:>13.5}",
+            row.direction,
+            row.commanded_mps,
+            row.achieved_mps,
+            row.ratio,
+            row.direction_error_rad.to_degrees(),
+            row.mean_slip_mps
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,216 @@
+//! The Mecanum robot: its description (a URDF plus a TOML beside it), its wheels and slip, its
+//! motors and the feedforward inner loop (MODELS.md section 6).
+//!
+//! - [`Robot::load`] reads `robots/NAME.urdf` and `robots/NAME.toml` (either path may be given).
+//! - [`wheels::MecanumDrive`]: inverse kinematics and the slip contact solved per physics step.
+//! - [`motor`]: PWM -> wheel speed (lag, dead band, saturation, mismatch) and the calibration
+//!   table the feedforward loop inverts.
+//! - [`Feedforward`]: body velocity -> wheel speeds -> PWM, with no feedback, as on the real robot.
+use std::path::{Path, PathBuf};
+
+mod error;
+pub mod motor;
+mod params;
+mod urdf;
+pub mod wheels;
+
+pub use error::RobotError;
+pub use params::{CalibrationTable, MotorParams, RobotParams, WheelParams};
+pub use urdf::{RobotGeometry, WheelGeometry};
+pub use wheels::{BodyVelocity, ContactReport, MecanumDrive};
+
+/// A loaded, validated robot.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub geometry: RobotGeometry,
+    pub params: RobotParams,
+    pub urdf_path: PathBuf,
+    pub params_path: PathBuf,
+}
+
+impl Robot {
+    /// Loads a robot from its URDF (`x.urdf`, with `x.toml` beside it) or its TOML (`x.toml`,
+    /// whose `urdf` key or same-named `.urdf` gives the URDF).
+    pub fn load(path: impl AsRef<Path>) -> Result<Robot, RobotError> {
+        let path = path.as_ref();
+        let is_toml = path.extension().is_some_and(|e| e == "toml");
+        let params_path = if is_toml {
+            path.to_path_buf()
+        } else {
+            path.with_extension("toml")
+        };
+        let params_text = read(&params_path).map_err(|e| match e {
+            RobotError::Io { path: p, source } if !is_toml => RobotError::Io {
+                path: p,
+                source: std::io::Error::new(
+                    source.kind(),
+                    format!(
+                        "{source} (the Mecanum parameters live in a TOML beside the URDF, named like it)"
+                    ),
+                ),
+            },
+            other => other,
+        })?;
+        let params = RobotParams::from_toml_str(&params_text, &params_path)?;
+        let urdf_path = if is_toml {
+            match &params.urdf {
+                Some(u) => params_path
+                    .parent()
+                    .unwrap_or_else(|| Path::new("."))
+                    .join(u),
+                None => params_path.with_extension("urdf"),
+            }
+        } else {
+            path.to_path_buf()
+        };
+        let urdf_text = read(&urdf_path)?;
+        Self::from_parts(&urdf_text, &urdf_path, params, &params_path)
+    }
+
+    /// Builds a robot from URDF text and parsed parameters (paths name them in errors).
+    pub fn from_parts(
+        urdf_text: &str,
+        urdf_path: &Path,
+        params: RobotParams,
+        params_path: &Path,
+    ) -> Result<Robot, RobotError> {
+        params.validate(params_path)?;
+        let geometry = urdf::geometry_from_urdf(urdf_text, urdf_path, &params, params_path)?;
+        Ok(Robot {
+            geometry,
+            params,
+            urdf_path: urdf_path.to_path_buf(),
+            params_path: params_path.to_path_buf(),
+        })
+    }
+
+    /// The drive model of this robot.
+    pub fn drive(&self) -> MecanumDrive {
+        let g = &self.geometry;
+        let wheels = std::array::from_fn(|i| (g.wheels[i].x_m, g.wheels[i].y_m, g.wheels[i].radius_m));
+        MecanumDrive::new(wheels, g.com_m, g.mass_kg, g.inertia_kgm2, &self.params.wheels)
+    }
+
+    /// The robot's feedforward loop (its belief: the calibration table).
+    pub fn feedforward(&self) -> Feedforward {
+        Feedforward {
+            drive: self.drive(),
+            table: self.params.calibration.clone(),
+        }
+    }
+
+    /// The fastest body speed straight ahead that the motors allow (rim speed at full PWM).
+    pub fn max_forward_speed_mps(&self) -> f64 {
+        let r = self.geometry.wheels[0].radius_m;
+        self.params.motor.max_wheel_speed_rad_s * self.params.motor.mismatch * r
+    }
+}
+
+fn read(path: &Path) -> Result<String, RobotError> {
+    std::fs::read_to_string(path).map_err(|source| RobotError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+impl RobotParams {
+    /// Parses robot TOML; `path` names the file in errors. Call [`RobotParams::validate`] next.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<RobotParams, RobotError> {
+        toml::from_str(text).map_err(|e| RobotError::Toml {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    /// Checks every number once.
+    pub fn validate(&self, path: &Path) -> Result<(), RobotError> {
+        let bad = |field: &str, problem: String| RobotError::Invalid {
+            path: path.to_path_buf(),
+            field: field.to_string(),
+            problem,
+        };
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, format!("must be a positive number, got {v}")))
+            }
+        };
+        let w = &self.wheels;
+        if !(w.roller_angle_rad.is_finite()
+            && w.roller_angle_rad > 0.0
+            && w.roller_angle_rad < 1.4)
+        {
+            return Err(bad(
+                "wheels.roller_angle_rad",
+                format!(
+                    "must lie between 0 and 1.4 rad (80 degrees), got {}",
+                    w.roller_angle_rad
+                ),
+            ));
+        }
+        positive("wheels.mu_traction", w.mu_traction)?;
+        positive("wheels.slip_velocity_scale_mps", w.slip_velocity_scale_mps)?;
+        if !(w.rolling_resistance.is_finite() && w.rolling_resistance >= 0.0) {
+            return Err(bad(
+                "wheels.rolling_resistance",
+                format!("must be a non-negative number, got {}", w.rolling_resistance),
+            ));
+        }
+        if let Some(r) = w.radius_m {
+            positive("wheels.radius_m", r)?;
+        }
+        let m = &self.motor;
+        positive("motor.tau_s", m.tau_s)?;
+        positive("motor.max_wheel_speed_rad_s", m.max_wheel_speed_rad_s)?;
+        positive("motor.mismatch", m.mismatch)?;
+        if m.pwm_max <= 0 || m.pwm_max > 65_535 {
+            return Err(bad(
+                "motor.pwm_max",
+                format!("must be between 1 and 65535, got {}", m.pwm_max),
+            ));
+        }
+        if m.deadband_pwm < 0 || m.deadband_pwm >= m.pwm_max {
+            return Err(bad(
+                "motor.deadband_pwm",
+                format!(
+                    "must be between 0 and motor.pwm_max - 1 ({}), got {}",
+                    m.pwm_max - 1,
+                    m.deadband_pwm
+                ),
+            ));
+        }
+        self.calibration
+            .validate()
+            .map_err(|(field, problem)| bad(&field, problem))?;
+        if let Some(last) = self.calibration.pwm.last()
+            && *last > m.pwm_max
+        {
+            return Err(bad(
+                "calibration.pwm",
+                format!("goes up to {last}, beyond motor.pwm_max = {}", m.pwm_max),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The feedforward inner loop [paper 6.1]: a body-frame velocity becomes wheel speeds by inverse
+/// kinematics, and PWM counts through the calibration table. No measurement corrects it.
+#[derive(Debug, Clone)]
+pub struct Feedforward {
+    drive: MecanumDrive,
+    table: CalibrationTable,
+}
+
+impl Feedforward {
+    /// PWM counts (FL, FR, RL, RR) for a body-frame velocity command.
+    pub fn pwm_for(&self, v: BodyVelocity) -> [i32; 4] {
+        self.drive
+            .inverse_kinematics(v)
+            .map(|w| self.table.pwm_for_speed(w))
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,83 @@
+//! The robot TOML beside the URDF: what URDF cannot hold (MODELS.md section 6).
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// The robot TOML file. Unknown keys are refused (urdf-rs silently drops unknown URDF tags,
+/// which is why these parameters live here).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotParams {
+    /// The URDF, relative to this file (default: the same name with `.urdf`).
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// The link whose origin is the gas sensor's inlet.
+    #[serde(default = "default_sensor_link")]
+    pub sensor_link: String,
+    /// The chassis link (default: the URDF's root link).
+    #[serde(default)]
+    pub chassis_link: Option<String>,
+    /// Names of the four wheel joints in the order FL, FR, RL, RR (default: the four continuous
+    /// joints, sorted by position).
+    #[serde(default)]
+    pub wheel_joints: Option<Vec<String>>,
+    /// Stated boxes (full sizes x, y, z in metres, in the geometry's frame) that replace the mesh
+    /// geometry of the named links.
+    #[serde(default)]
+    pub mesh_box: BTreeMap<String, [f64; 3]>,
+    /// Overrides of the URDF's total mass and yaw inertia (for URDFs without `<inertial>`).
+    #[serde(default)]
+    pub mass_kg: Option<f64>,
+    #[serde(default)]
+    pub inertia_kgm2: Option<f64>,
+    pub wheels: WheelParams,
+    pub motor: MotorParams,
+    pub calibration: CalibrationTable,
+}
+
+fn default_sensor_link() -> String {
+    "gas_sensor".to_string()
+}
+
+/// Mecanum wheel and contact parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelParams {
+    /// Angle between the roller axles and the wheel axle [lit: 45 degrees].
+    pub roller_angle_rad: f64,
+    /// Coulomb friction coefficient of the rollers on the floor: traction saturates at mu N.
+    pub mu_traction: f64,
+    /// Slip velocity at which traction reaches mu N; traction grows linearly below it.
+    pub slip_velocity_scale_mps: f64,
+    /// Rolling-resistance coefficient of the free-spinning rollers (force / normal load).
+    pub rolling_resistance: f64,
+    /// Wheel radius override, for URDFs whose wheels are meshes.
+    #[serde(default)]
+    pub radius_m: Option<f64>,
+}
+
+/// The true DC motors (the physics): PWM -> steady wheel speed, with lag, dead band, saturation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParams {
+    pub tau_s: f64,
+    pub pwm_max: i32,
+    pub deadband_pwm: i32,
+    pub max_wheel_speed_rad_s: f64,
+    /// True motor speed divided by what the calibration table says (a sim-to-real gap).
+    #[serde(default = "one")]
+    pub mismatch: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The PWM calibration table measured before the trials [paper]: monotone (pwm, wheel speed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationTable {
+    pub pwm: Vec<i32>,
+    pub wheel_speed_rad_s: Vec<f64>,
+}

@@ -1,0 +1,272 @@
+//! Open-loop driving and the calibration a user runs on the real robot before trials.
+use serde::Serialize;
+
+use super::World;
+use crate::arena::{Arena, Boundary, Emission, Field, Pose2, Source, Steps, Wind};
+use crate::robot::{BodyVelocity, Robot};
+
+/// What an open-loop drive did: commanded against achieved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DriveReport {
+    /// Body-frame command: vx, vy (m/s), wz (rad/s).
+    pub command: [f64; 3],
+    pub duration_s: f64,
+    pub start: [f64; 3],
+    pub end: [f64; 3],
+    /// World-frame displacement the command asks for (the commanded twist integrated exactly).
+    pub commanded_displacement_m: [f64; 2],
+    pub achieved_displacement_m: [f64; 2],
+    /// Achieved displacement projected on the commanded one, divided by its length.
+    pub along_ratio: f64,
+    /// Achieved displacement across the commanded one (m, positive to the left).
+    pub cross_track_m: f64,
+    /// Commanded heading change and the drift from it (rad).
+    pub commanded_heading_change_rad: f64,
+    pub heading_drift_rad: f64,
+    /// Mean |slip velocity| along the roller axles, per wheel FL, FR, RL, RR (m/s).
+    pub mean_slip_mps: [f64; 4],
+    /// PWM counts the feedforward loop sent (FL, FR, RL, RR).
+    pub pwm: [i32; 4],
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    let t = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU);
+    t - std::f64::consts::PI
+}
+
+/// Drives `v` (body frame) open loop for `duration_s` from `start`, in the arena's world.
+pub fn drive(
+    arena: &Arena,
+    robot: &Robot,
+    start: Pose2,
+    v: BodyVelocity,
+    duration_s: f64,
+) -> Result<DriveReport, super::WorldError> {
+    let mut world = World::new(arena, robot, start)?;
+    world.command(v);
+    let steps = arena.steps.physics_steps_in(duration_s);
+    // The commanded motion, integrated exactly (a constant twist is an arc).
+    let (mut cx, mut cy, mut ch) = (start.x_m, start.y_m, start.heading_rad);
+    let dt = world.dt_s();
+    for _ in 0..steps {
+        world.step();
+        let mid = ch + 0.5 * v.wz_radps * dt;
+        let (s, c) = mid.sin_cos();
+        let chord = if v.wz_radps.abs() * dt > 1e-12 {
+            (0.5 * v.wz_radps * dt).sin() / (0.5 * v.wz_radps * dt)
+        } else {
+            1.0
+        };
+        cx += chord * dt * (c * v.vx_mps - s * v.vy_mps);
+        cy += chord * dt * (s * v.vx_mps + c * v.vy_mps);
+        ch += v.wz_radps * dt;
+    }
+    let end = world.pose();
+    let cd = [cx - start.x_m, cy - start.y_m];
+    let ad = [end.x_m - start.x_m, end.y_m - start.y_m];
+    let clen = cd[0].hypot(cd[1]);
+    let (along_ratio, cross_track_m) = if clen > 1e-12 {
+        let u = [cd[0] / clen, cd[1] / clen];
+        (
+            (ad[0] * u[0] + ad[1] * u[1]) / clen,
+            -ad[0] * u[1] + ad[1] * u[0],
+        )
+    } else {
+        (f64::NAN, ad[0].hypot(ad[1]))
+    };
+    let commanded_turn = v.wz_radps * steps as f64 * dt;
+    Ok(DriveReport {
+        command: [v.vx_mps, v.vy_mps, v.wz_radps],
+        duration_s: steps as f64 * dt,
+        start: [start.x_m, start.y_m, start.heading_rad],
+        end: [end.x_m, end.y_m, end.heading_rad],
+        commanded_displacement_m: cd,
+        achieved_displacement_m: ad,
+        along_ratio,
+        cross_track_m,
+        commanded_heading_change_rad: commanded_turn,
+        heading_drift_rad: wrap_angle(end.heading_rad - start.heading_rad - commanded_turn),
+        mean_slip_mps: world.mean_abs_slip_mps(),
+        pwm: world.pwm(),
+    })
+}
+
+/// An empty, open, windless floor of the given half-size around the origin (for calibration).
+pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
+    Arena {
+        name: "free-floor".into(),
+        description: "empty floor for calibration runs".into(),
+        field: Field {
+            x_min_m: -half_size_m,
+            x_max_m: half_size_m,
+            y_min_m: -half_size_m,
+            y_max_m: half_size_m,
+            boundary: Boundary::Open,
+            wall_thickness_m: 0.05,
+        },
+        source: Source { x_m: 0.0, y_m: 0.0 },
+        starts: vec![Pose2 {
+            x_m: 0.0,
+            y_m: 0.0,
+            heading_rad: 0.0,
+        }],
+        wind: Wind {
+            speed_mps: 0.0,
+            direction_rad: 0.0,
+        },
+        emission: Emission {
+            period_s: 1.0,
+            open_s: 0.2,
+            phase_s: 0.0,
+        },
+        obstacles: vec![],
+        success_radius_m: 0.25,
+        time_limit_s: 300.0,
+        steps: Steps {
+            physics_s,
+            plume_s: physics_s,
+            sensor_s: 0.1,
+            control_s: 0.4,
+        },
+        origin: None,
+    }
+}
+
+/// One row of the calibration: a commanded speed in one direction and what the robot did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationRow {
+    pub direction: String,
+    pub commanded_mps: f64,
+    pub achieved_mps: f64,
+    /// achieved / commanded.
+    pub ratio: f64,
+    /// Angle between achieved and commanded direction (rad).
+    pub direction_error_rad: f64,
+    pub mean_slip_mps: f64,
+}
+
+/// One row of the PWM sweep: the same PWM on all four wheels, the forward speed it gives.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PwmRow {
+    pub pwm: i32,
+    pub wheel_speed_rad_s: f64,
+    pub forward_speed_mps: f64,
+}
+
+/// The table a user measures on the real robot before trials [paper 6.1].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Calibration {
+    pub robot: String,
+    /// Smallest PWM count that moves the robot.
+    pub deadband_pwm: i32,
+    pub max_forward_speed_mps: f64,
+    pub pwm_sweep: Vec<PwmRow>,
+    pub speeds: Vec<CalibrationRow>,
+}
+
+/// Steady speed (m/s, world frame) and mean slip over the last `measure_s` of a run.
+fn steady_run(
+    robot: &Robot,
+    v: Option<BodyVelocity>,
+    pwm: [i32; 4],
+    settle_s: f64,
+    measure_s: f64,
+) -> ([f64; 2], f64) {
+    let arena = free_floor(50.0, 0.005);
+    let start = arena.starts[0];
+    let mut world = World::new(&arena, robot, start).expect("an empty floor has room");
+    match v {
+        Some(v) => world.command(v),
+        None => world.set_pwm(pwm),
+    }
+    for _ in 0..arena.steps.physics_steps_in(settle_s) {
+        world.step();
+    }
+    let p0 = world.pose();
+    let slip0 = world.mean_abs_slip_mps();
+    let n0 = world.steps() as f64;
+    let n = arena.steps.physics_steps_in(measure_s);
+    for _ in 0..n {
+        world.step();
+    }
+    let p1 = world.pose();
+    let slip1 = world.mean_abs_slip_mps();
+    let n1 = world.steps() as f64;
+    let slip: f64 = (0..4)
+        .map(|i| (slip1[i] * n1 - slip0[i] * n0) / (n1 - n0))
+        .sum::<f64>()
+        / 4.0;
+    let t = n as f64 * arena.steps.physics_s;
+    ([(p1.x_m - p0.x_m) / t, (p1.y_m - p0.y_m) / t], slip)
+}
+
+/// Measures the robot the way a user calibrates a real one: a PWM sweep (dead band, speed per
+/// PWM) and commanded against achieved speed forward, sideways and diagonally.
+pub fn calibrate(robot: &Robot) -> Calibration {
+    let mut pwm_sweep = Vec::new();
+    let mut deadband_pwm = robot.params.motor.pwm_max;
+    let pwm_max = robot.params.motor.pwm_max;
+    let step = (pwm_max / 51).max(1);
+    let mut pwm = 0;
+    while pwm <= pwm_max {
+        let (v, _) = steady_run(robot, None, [pwm; 4], 0.6, 0.4);
+        let speed = v[0];
+        if speed > 1e-3 && pwm < deadband_pwm {
+            deadband_pwm = pwm;
+        }
+        let r = robot.geometry.wheels[0].radius_m;
+        pwm_sweep.push(PwmRow {
+            pwm,
+            wheel_speed_rad_s: speed / r,
+            forward_speed_mps: speed,
+        });
+        if pwm == pwm_max {
+            break;
+        }
+        pwm = (pwm + step).min(pwm_max);
+    }
+    // Refine the dead band to the exact count.
+    if let Some(k) = pwm_sweep.iter().position(|r| r.pwm == deadband_pwm)
+        && k > 0
+    {
+        let lo = pwm_sweep[k - 1].pwm;
+        for p in lo + 1..=deadband_pwm {
+            let (v, _) = steady_run(robot, None, [p; 4], 0.6, 0.4);
+            if v[0] > 1e-3 {
+                deadband_pwm = p;
+                break;
+            }
+        }
+    }
+    let max_forward_speed_mps = pwm_sweep.last().map_or(0.0, |r| r.forward_speed_mps);
+
+    let directions: [(&str, [f64; 2]); 3] = [
+        ("forward", [1.0, 0.0]),
+        ("sideways", [0.0, 1.0]),
+        ("diagonal", [std::f64::consts::FRAC_1_SQRT_2; 2]),
+    ];
+    let mut speeds = Vec::new();
+    for (name, d) in directions {
+        for commanded in [0.05, 0.10, 0.15, 0.20, 0.30] {
+            let v = BodyVelocity::new(commanded * d[0], commanded * d[1], 0.0);
+            let (achieved, slip) = steady_run(robot, Some(v), [0; 4], 1.0, 1.0);
+            let speed = achieved[0].hypot(achieved[1]);
+            let err = (achieved[1].atan2(achieved[0]) - d[1].atan2(d[0])).abs();
+            speeds.push(CalibrationRow {
+                direction: name.to_string(),
+                commanded_mps: commanded,
+                achieved_mps: speed,
+                ratio: speed / commanded,
+                direction_error_rad: if speed > 1e-6 { err } else { f64::NAN },
+                mean_slip_mps: slip,
+            });
+        }
+    }
+    Calibration {
+        robot: robot.urdf_path.display().to_string(),
+        deadband_pwm,
+        max_forward_speed_mps,
+        pwm_sweep,
+        speeds,
+    }
+}

@@ -1,0 +1,283 @@
+//! The physical world of one trial: a top-down rapier2d scene (no gravity) with the arena's walls
+//! and obstacles as static colliders and the robot's chassis as one dynamic body with CCD.
+//!
+//! Each physics step: the motors follow their PWM; the wheel contacts are solved at the velocity
+//! level ([`crate::robot::MecanumDrive::solve_contacts`]); rapier integrates the body and resolves
+//! its collisions with walls and obstacles. Floor traction does not exist in a top-down rapier
+//! world, which is why the wheels are solved here rather than by rapier.
+use rapier2d::parry::query;
+use rapier2d::parry::shape::SharedShape;
+use rapier2d::prelude::*;
+
+mod drive;
+
+pub use drive::{Calibration, CalibrationRow, DriveReport, PwmRow, calibrate, drive, free_floor};
+
+use crate::arena::{Arena, Boundary, Obstacle, Pose2};
+use crate::robot::motor::Motor;
+use crate::robot::{BodyVelocity, ContactReport, Feedforward, MecanumDrive, MotorParams, Robot};
+
+/// Why a world could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorldError {
+    #[error("{arena}: start pose ({x:.3}, {y:.3}) puts the robot's footprint into {what}")]
+    StartOverlaps {
+        arena: String,
+        x: f64,
+        y: f64,
+        what: String,
+    },
+    #[error("the robot's footprint is not a valid convex shape")]
+    BadFootprint,
+}
+
+/// The world of one trial. Plain data; [`World::step`] advances it by one physics step.
+pub struct World {
+    physics: PhysicsWorld,
+    body: RigidBodyHandle,
+    drive: MecanumDrive,
+    feedforward: Feedforward,
+    motor_params: MotorParams,
+    motors: [Motor; 4],
+    pwm: [i32; 4],
+    motor_alpha: f64,
+    dt_s: f64,
+    steps: u64,
+    sensor_offset_m: [f64; 2],
+    last_contact: ContactReport,
+    abs_slip_sum: [f64; 4],
+}
+
+/// Static colliders for a `walls` boundary: four slabs just outside the field.
+fn wall_colliders(arena: &Arena) -> Vec<Collider> {
+    let f = &arena.field;
+    let t = f.wall_thickness_m;
+    let (cx, cy) = f.centre();
+    let (hw, hh) = (0.5 * f.width_m(), 0.5 * f.height_m());
+    let slab = |x: f64, y: f64, hx: f64, hy: f64| {
+        ColliderBuilder::cuboid(hx as f32, hy as f32)
+            .translation(Vector::new(x as f32, y as f32))
+            .friction(0.3)
+            .build()
+    };
+    vec![
+        slab(f.x_min_m - 0.5 * t, cy, 0.5 * t, hh + t),
+        slab(f.x_max_m + 0.5 * t, cy, 0.5 * t, hh + t),
+        slab(cx, f.y_min_m - 0.5 * t, hw + t, 0.5 * t),
+        slab(cx, f.y_max_m + 0.5 * t, hw + t, 0.5 * t),
+    ]
+}
+
+fn obstacle_collider(o: &Obstacle) -> Collider {
+    match *o {
+        Obstacle::Circle {
+            x_m,
+            y_m,
+            radius_m,
+        } => ColliderBuilder::ball(radius_m as f32)
+            .translation(Vector::new(x_m as f32, y_m as f32))
+            .friction(0.3)
+            .build(),
+        Obstacle::Box {
+            x_m,
+            y_m,
+            size_x_m,
+            size_y_m,
+            angle_rad,
+        } => ColliderBuilder::cuboid(0.5 * size_x_m as f32, 0.5 * size_y_m as f32)
+            .translation(Vector::new(x_m as f32, y_m as f32))
+            .rotation(angle_rad as f32)
+            .friction(0.3)
+            .build(),
+    }
+}
+
+impl World {
+    /// Builds the world with the robot's chassis origin at `start`. Refuses a start pose whose
+    /// footprint overlaps a wall or an obstacle.
+    pub fn new(arena: &Arena, robot: &Robot, start: Pose2) -> Result<World, WorldError> {
+        let dt_s = arena.steps.physics_s;
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::ZERO;
+        physics.integration_parameters.dt = dt_s as f32;
+
+        let mut statics: Vec<(String, Collider)> = Vec::new();
+        if arena.field.boundary == Boundary::Walls {
+            for (k, c) in wall_colliders(arena).into_iter().enumerate() {
+                statics.push((format!("wall {k}"), c));
+            }
+        }
+        for (k, o) in arena.obstacles.iter().enumerate() {
+            statics.push((format!("obstacle[{k}]"), obstacle_collider(o)));
+        }
+
+        let g = &robot.geometry;
+        let hull: Vec<Vector> = g
+            .footprint_m
+            .iter()
+            .map(|p| Vector::new(p[0] as f32, p[1] as f32))
+            .collect();
+        let footprint = SharedShape::convex_polyline(hull).ok_or(WorldError::BadFootprint)?;
+        let start_pose = Pose::new(
+            Vector::new(start.x_m as f32, start.y_m as f32),
+            start.heading_rad as f32,
+        );
+        for (what, c) in &statics {
+            let hit = query::intersection_test(&start_pose, &*footprint, c.position(), c.shape())
+                .map(|i| i.intersecting)
+                .unwrap_or(false);
+            if hit {
+                return Err(WorldError::StartOverlaps {
+                    arena: arena.display_origin().display().to_string(),
+                    x: start.x_m,
+                    y: start.y_m,
+                    what: what.clone(),
+                });
+            }
+        }
+        for (_, c) in statics {
+            physics.insert_collider(c, None);
+        }
+
+        let mass = MassProperties::new(
+            Vector::new(g.com_m[0] as f32, g.com_m[1] as f32),
+            g.mass_kg as f32,
+            g.inertia_kgm2 as f32,
+        );
+        let body = RigidBodyBuilder::dynamic()
+            .pose(start_pose)
+            .additional_mass_properties(mass)
+            .ccd_enabled(true)
+            .can_sleep(false)
+            .build();
+        let collider = ColliderBuilder::new(footprint)
+            .density(0.0)
+            .friction(0.3)
+            .restitution(0.0)
+            .build();
+        let (body, _) = physics.insert(body, collider);
+
+        let motor_params = robot.params.motor.clone();
+        Ok(World {
+            physics,
+            body,
+            drive: robot.drive(),
+            feedforward: robot.feedforward(),
+            motor_alpha: 1.0 - (-dt_s / motor_params.tau_s).exp(),
+            motor_params,
+            motors: [Motor::default(); 4],
+            pwm: [0; 4],
+            dt_s,
+            steps: 0,
+            sensor_offset_m: g.sensor_m,
+            last_contact: ContactReport::default(),
+            abs_slip_sum: [0.0; 4],
+        })
+    }
+
+    /// Sets the PWM of the four motors (FL, FR, RL, RR) through the feedforward loop.
+    pub fn command(&mut self, v: BodyVelocity) {
+        self.pwm = self.feedforward.pwm_for(v);
+    }
+
+    /// Sets raw PWM counts, bypassing the feedforward loop (calibration runs).
+    pub fn set_pwm(&mut self, pwm: [i32; 4]) {
+        self.pwm = pwm;
+    }
+
+    pub fn pwm(&self) -> [i32; 4] {
+        self.pwm
+    }
+
+    /// Advances the world by one physics step.
+    pub fn step(&mut self) {
+        for (m, &p) in self.motors.iter_mut().zip(self.pwm.iter()) {
+            m.step(&self.motor_params, p, self.motor_alpha);
+        }
+        let wheels = self.motors.map(|m| m.speed_rad_s);
+        let rb = &mut self.physics.bodies[self.body];
+        let lin = rb.linvel();
+        let (s, c) = f64::from(rb.rotation().angle()).sin_cos();
+        let (vx, vy) = (f64::from(lin.x), f64::from(lin.y));
+        let mut v = [c * vx + s * vy, -s * vx + c * vy];
+        let mut wz = f64::from(rb.angvel());
+        self.last_contact = self.drive.solve_contacts(&mut v, &mut wz, wheels, self.dt_s);
+        let world_v = Vector::new((c * v[0] - s * v[1]) as f32, (s * v[0] + c * v[1]) as f32);
+        rb.set_linvel(world_v, true);
+        rb.set_angvel(wz as f32, true);
+        for (acc, s) in self.abs_slip_sum.iter_mut().zip(self.last_contact.slip_mps) {
+            *acc += s.abs();
+        }
+        self.physics.step();
+        self.steps += 1;
+    }
+
+    /// Physics steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Pose of the chassis origin in the world frame.
+    pub fn pose(&self) -> Pose2 {
+        let rb = &self.physics.bodies[self.body];
+        let t = rb.translation();
+        Pose2 {
+            x_m: f64::from(t.x),
+            y_m: f64::from(t.y),
+            heading_rad: f64::from(rb.rotation().angle()),
+        }
+    }
+
+    /// Velocity of the chassis origin in the body frame.
+    pub fn body_velocity(&self) -> BodyVelocity {
+        let rb = &self.physics.bodies[self.body];
+        let t = rb.translation();
+        let v = rb.velocity_at_point(t);
+        let (s, c) = f64::from(rb.rotation().angle()).sin_cos();
+        let (vx, vy) = (f64::from(v.x), f64::from(v.y));
+        BodyVelocity::new(c * vx + s * vy, -s * vx + c * vy, f64::from(rb.angvel()))
+    }
+
+    /// World position of the gas sensor inlet.
+    pub fn sensor_position(&self) -> (f64, f64) {
+        let p = self.pose();
+        let (s, c) = p.heading_rad.sin_cos();
+        let [ox, oy] = self.sensor_offset_m;
+        (p.x_m + c * ox - s * oy, p.y_m + s * ox + c * oy)
+    }
+
+    /// Wheel speeds (rad/s, FL, FR, RL, RR).
+    pub fn wheel_speeds_rad_s(&self) -> [f64; 4] {
+        self.motors.map(|m| m.speed_rad_s)
+    }
+
+    /// The last step's contact solution.
+    pub fn last_contact(&self) -> &ContactReport {
+        &self.last_contact
+    }
+
+    /// Mean |slip velocity| per wheel since the start, m/s.
+    pub fn mean_abs_slip_mps(&self) -> [f64; 4] {
+        let n = self.steps.max(1) as f64;
+        self.abs_slip_sum.map(|s| s / n)
+    }
+
+    /// True when every number of the body's state is finite.
+    pub fn is_finite(&self) -> bool {
+        let p = self.pose();
+        let v = self.body_velocity();
+        p.x_m.is_finite() && p.y_m.is_finite() && p.heading_rad.is_finite() && v.is_finite()
+    }
+}
+
+#[cfg(test)]
+mod tests;
