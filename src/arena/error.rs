@@ -4,11 +4,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ArenaError {
-    #[error("{}: cannot read the arena file: {source}", path.display())]
+    #[error("{}: cannot read the arena file: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{}: not a valid arena file: {message}", path.display())]
     Parse { path: PathBuf, message: String },

@@ -191,9 +191,9 @@ impl Arena {
     /// Reads, parses and validates an arena file.
     pub fn load(path: impl AsRef<Path>) -> Result<Arena, ArenaError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ArenaError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| ArenaError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         Self::from_toml_str(&text, path)
     }
@@ -392,7 +392,10 @@ impl Arena {
         if self.time_limit_s > 86_400.0 {
             return Err(bad(
                 "time_limit_s",
-                format!("{} s is more than a day of simulated time", self.time_limit_s),
+                format!(
+                    "{} s is more than a day of simulated time",
+                    self.time_limit_s
+                ),
             ));
         }
 

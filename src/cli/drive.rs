@@ -67,7 +67,10 @@ pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
     let arena = Arena::load(&args.arena)?;
     let robot = Robot::load(&args.robot)?;
     if !(args.duration.is_finite() && args.duration > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {}", args.duration);
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            args.duration
+        );
     }
     if args.duration > arena.time_limit_s.max(3600.0) {
         bail!("--duration {} s is longer than an hour", args.duration);

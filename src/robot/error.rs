@@ -5,11 +5,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RobotError {
-    #[error("{}: cannot read the robot file: {source}", path.display())]
+    #[error("{}: cannot read the robot file: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{}: not a valid URDF file: {message}", path.display())]
     Urdf { path: PathBuf, message: String },

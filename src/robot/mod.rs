@@ -40,12 +40,12 @@ impl Robot {
             path.with_extension("toml")
         };
         let params_text = read(&params_path).map_err(|e| match e {
-            RobotError::Io { path: p, source } if !is_toml => RobotError::Io {
+            RobotError::Io { path: p, cause } if !is_toml => RobotError::Io {
                 path: p,
-                source: std::io::Error::new(
-                    source.kind(),
+                cause: std::io::Error::new(
+                    cause.kind(),
                     format!(
-                        "{source} (the Mecanum parameters live in a TOML beside the URDF, named like it)"
+                        "{cause} (the Mecanum parameters live in a TOML beside the URDF, named like it)"
                     ),
                 ),
             },
@@ -87,8 +87,15 @@ impl Robot {
     /// The drive model of this robot.
     pub fn drive(&self) -> MecanumDrive {
         let g = &self.geometry;
-        let wheels = std::array::from_fn(|i| (g.wheels[i].x_m, g.wheels[i].y_m, g.wheels[i].radius_m));
-        MecanumDrive::new(wheels, g.com_m, g.mass_kg, g.inertia_kgm2, &self.params.wheels)
+        let wheels =
+            std::array::from_fn(|i| (g.wheels[i].x_m, g.wheels[i].y_m, g.wheels[i].radius_m));
+        MecanumDrive::new(
+            wheels,
+            g.com_m,
+            g.mass_kg,
+            g.inertia_kgm2,
+            &self.params.wheels,
+        )
     }
 
     /// The robot's feedforward loop (its belief: the calibration table).
@@ -107,9 +114,9 @@ impl Robot {
 }
 
 fn read(path: &Path) -> Result<String, RobotError> {
-    std::fs::read_to_string(path).map_err(|source| RobotError::Io {
+    std::fs::read_to_string(path).map_err(|cause| RobotError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })
 }
 
@@ -137,9 +144,7 @@ impl RobotParams {
             }
         };
         let w = &self.wheels;
-        if !(w.roller_angle_rad.is_finite()
-            && w.roller_angle_rad > 0.0
-            && w.roller_angle_rad < 1.4)
+        if !(w.roller_angle_rad.is_finite() && w.roller_angle_rad > 0.0 && w.roller_angle_rad < 1.4)
         {
             return Err(bad(
                 "wheels.roller_angle_rad",
@@ -154,7 +159,10 @@ impl RobotParams {
         if !(w.rolling_resistance.is_finite() && w.rolling_resistance >= 0.0) {
             return Err(bad(
                 "wheels.rolling_resistance",
-                format!("must be a non-negative number, got {}", w.rolling_resistance),
+                format!(
+                    "must be a non-negative number, got {}",
+                    w.rolling_resistance
+                ),
             ));
         }
         if let Some(r) = w.radius_m {

@@ -66,7 +66,11 @@ impl CalibrationTable {
         let speed = if mag >= f64::from(p[last]) {
             w[last]
         } else {
-            let k = p.iter().position(|&q| f64::from(q) >= mag).unwrap_or(last).max(1);
+            let k = p
+                .iter()
+                .position(|&q| f64::from(q) >= mag)
+                .unwrap_or(last)
+                .max(1);
             let (p0, p1) = (f64::from(p[k - 1]), f64::from(p[k]));
             w[k - 1] + (w[k] - w[k - 1]) * (mag - p0) / (p1 - p0)
         };
@@ -86,10 +90,7 @@ impl CalibrationTable {
             ));
         }
         if n < 2 {
-            return Err((
-                "calibration.pwm".into(),
-                "needs at least two rows".into(),
-            ));
+            return Err(("calibration.pwm".into(), "needs at least two rows".into()));
         }
         if self.pwm[0] < 0 {
             return Err((

@@ -1,0 +1,221 @@
+use std::path::{Path, PathBuf};
+
+use super::*;
+
+fn robots_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")
+}
+
+fn shipped_urdf() -> String {
+    std::fs::read_to_string(robots_dir().join("mecanum.urdf")).unwrap()
+}
+
+fn shipped_params() -> RobotParams {
+    let path = robots_dir().join("mecanum.toml");
+    RobotParams::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
+}
+
+fn load_text(urdf: &str, params: RobotParams) -> Result<Robot, RobotError> {
+    Robot::from_parts(urdf, Path::new("test.urdf"), params, Path::new("test.toml"))
+}
+
+#[test]
+fn shipped_robot_loads_from_either_file() {
+    let a = Robot::load(robots_dir().join("mecanum.urdf")).unwrap();
+    let b = Robot::load(robots_dir().join("mecanum.toml")).unwrap();
+    assert_eq!(a.geometry, b.geometry);
+    let g = &a.geometry;
+    assert!((g.mass_kg - 1.25).abs() < 1e-12, "{}", g.mass_kg);
+    assert_eq!(g.chassis_link, "base_link");
+    let names: Vec<&str> = g.wheels.iter().map(|w| w.joint.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "wheel_fl_joint",
+            "wheel_fr_joint",
+            "wheel_rl_joint",
+            "wheel_rr_joint"
+        ]
+    );
+    for w in &g.wheels {
+        assert!((w.radius_m - 0.03).abs() < 1e-12);
+        assert!((w.x_m.abs() - 0.07).abs() < 1e-12 && (w.y_m.abs() - 0.095).abs() < 1e-12);
+    }
+    assert!((g.sensor_m[0] - 0.12).abs() < 1e-12 && g.sensor_m[1].abs() < 1e-12);
+    // Footprint: the chassis plate (x +-0.10) and the wheels sticking out (y +-0.11).
+    let max_x = g.footprint_m.iter().map(|p| p[0]).fold(f64::MIN, f64::max);
+    let max_y = g.footprint_m.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+    assert!((max_x - 0.10).abs() < 1e-9, "{max_x}");
+    assert!((max_y - 0.11).abs() < 1e-9, "{max_y}");
+    // Yaw inertia: the plate's own plus four wheels at their offsets, about a centred COM.
+    // Plate, four wheels (their axle along y, so 1.8e-5 about z each) and the sensor at 0.12 m.
+    let expect = 0.005208333
+        + 4.0 * (1.8e-5 + 0.06 * (0.07f64.powi(2) + 0.095f64.powi(2)))
+        + 0.01 * 0.12f64.powi(2);
+    assert!((g.inertia_kgm2 - expect).abs() < 1e-4, "{}", g.inertia_kgm2);
+}
+
+#[test]
+fn joints_in_any_order_and_a_footprint_link() {
+    // Reverse the order of every joint and add a base_footprint root joined by a fixed joint.
+    let urdf = shipped_urdf();
+    let start = urdf.find("<joint").unwrap();
+    let end = urdf.rfind("</joint>").unwrap() + "</joint>".len();
+    let joints: Vec<String> = urdf[start..end]
+        .split("</joint>")
+        .filter(|s| s.contains("<joint"))
+        .map(|s| format!("{}</joint>", s.trim()))
+        .collect();
+    let reversed: String = joints.iter().rev().cloned().collect::<Vec<_>>().join("\n");
+    let extra = r#"<link name="base_footprint"/>
+      <joint name="footprint_joint" type="fixed"><parent link="base_footprint"/><child link="base_link"/><origin xyz="0 0 0.01"/></joint>"#;
+    let text = format!("{}{}\n{}{}", &urdf[..start], extra, reversed, &urdf[end..]);
+    let mut params = shipped_params();
+    params.chassis_link = Some("base_link".into());
+    let r = load_text(&text, params).unwrap();
+    let shipped = Robot::load(robots_dir().join("mecanum.urdf")).unwrap();
+    assert_eq!(r.geometry.wheels, shipped.geometry.wheels);
+    assert!((r.geometry.mass_kg - shipped.geometry.mass_kg).abs() < 1e-12);
+}
+
+const MINIMAL: &str = r#"<robot name="other">
+  <link name="body">
+    <inertial><mass value="2.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial>
+    <collision><geometry><mesh filename="package://x/body.stl"/></geometry></collision>
+  </link>
+  WHEELS
+  <link name="nose"><visual><geometry><sphere radius="0.01"/></geometry></visual></link>
+  <joint name="nose_j" type="fixed"><parent link="body"/><child link="nose"/><origin xyz="0.2 0 0"/></joint>
+</robot>"#;
+
+fn wheel(name: &str, x: f64, y: f64, geom: &str) -> String {
+    format!(
+        r#"<link name="{name}"><collision><origin rpy="1.5708 0 0"/><geometry>{geom}</geometry></collision></link>
+  <joint name="{name}_j" type="continuous"><parent link="body"/><child link="{name}"/><origin xyz="{x} {y} 0"/><axis xyz="0 1 0"/></joint>"#
+    )
+}
+
+fn minimal(n_wheels: usize, geom: &str) -> String {
+    let corners = [(0.1, 0.1), (0.1, -0.1), (-0.1, 0.1), (-0.1, -0.1)];
+    let wheels: String = corners[..n_wheels]
+        .iter()
+        .enumerate()
+        .map(|(i, (x, y))| wheel(&format!("w{i}"), *x, *y, geom))
+        .collect();
+    MINIMAL.replace("WHEELS", &wheels)
+}
+
+fn params_for_minimal() -> RobotParams {
+    let mut p = shipped_params();
+    p.sensor_link = "nose".into();
+    p
+}
+
+#[test]
+fn foreign_urdf_with_meshes_and_spheres_loads() {
+    let r = load_text(
+        &minimal(4, r#"<cylinder radius="0.04" length="0.02"/>"#),
+        params_for_minimal(),
+    )
+    .unwrap();
+    assert!((r.geometry.mass_kg - 2.0).abs() < 1e-12);
+    assert!(
+        r.geometry
+            .wheels
+            .iter()
+            .all(|w| (w.radius_m - 0.04).abs() < 1e-12)
+    );
+    assert!((r.geometry.sensor_m[0] - 0.2).abs() < 1e-12);
+    assert!(
+        r.geometry.notes.iter().any(|n| n.contains("mesh replaced")),
+        "{:?}",
+        r.geometry.notes
+    );
+}
+
+#[test]
+fn mesh_wheels_need_a_stated_radius() {
+    let text = minimal(4, r#"<mesh filename="wheel.dae"/>"#);
+    let err = load_text(&text, params_for_minimal())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("wheels.radius_m") && err.contains("test.urdf"),
+        "{err}"
+    );
+    let mut p = params_for_minimal();
+    p.wheels.radius_m = Some(0.05);
+    let r = load_text(&text, p).unwrap();
+    assert!(r.geometry.wheels.iter().all(|w| w.radius_m == 0.05));
+}
+
+#[test]
+fn three_wheels_are_not_a_mecanum_robot() {
+    let err = load_text(
+        &minimal(3, r#"<cylinder radius="0.04" length="0.02"/>"#),
+        params_for_minimal(),
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, RobotError::NotMecanum { .. }));
+    assert!(msg.contains("found 3") && msg.contains("four"), "{msg}");
+}
+
+#[test]
+fn missing_sensor_link_lists_the_links() {
+    let mut p = shipped_params();
+    p.sensor_link = "nose".into();
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(msg.contains("`nose`") && msg.contains("base_link"), "{msg}");
+}
+
+#[test]
+fn not_xml_is_a_urdf_error() {
+    let err = load_text("this is not xml {", shipped_params()).unwrap_err();
+    assert!(matches!(err, RobotError::Urdf { .. }), "{err}");
+    assert!(err.to_string().contains("test.urdf"));
+}
+
+#[test]
+fn unknown_toml_key_is_named() {
+    let text = std::fs::read_to_string(robots_dir().join("mecanum.toml"))
+        .unwrap()
+        .replace("mu_traction", "mu_tracton");
+    let msg = RobotParams::from_toml_str(&text, Path::new("r.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("r.toml") && msg.contains("mu_tracton"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn bad_numbers_are_named() {
+    let mut p = shipped_params();
+    p.motor.tau_s = 0.0;
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(msg.contains("motor.tau_s"), "{msg}");
+    let mut p = shipped_params();
+    p.calibration.wheel_speed_rad_s[3] = 1.0;
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(msg.contains("calibration.wheel_speed_rad_s"), "{msg}");
+    let mut p = shipped_params();
+    p.wheels.mu_traction = f64::NAN;
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(msg.contains("wheels.mu_traction"), "{msg}");
+}
+
+#[test]
+fn hull_of_a_square_with_inner_points() {
+    let pts = vec![
+        [0.0, 0.0],
+        [1.0, 0.0],
+        [1.0, 1.0],
+        [0.0, 1.0],
+        [0.5, 0.5],
+        [0.5, 0.0],
+    ];
+    let h = urdf::convex_hull(pts);
+    assert_eq!(h.len(), 4);
+}

@@ -153,8 +153,9 @@ fn inertial_box(inertial: &urdf_rs::Inertial) -> Option<[f64; 3]> {
     let a2 = 6.0 * (i.iyy + i.izz - i.ixx) / m;
     let b2 = 6.0 * (i.ixx + i.izz - i.iyy) / m;
     let c2 = 6.0 * (i.ixx + i.iyy - i.izz) / m;
-    if a2 > 0.0 && b2 > 0.0 && c2 > 0.0 {
-        Some([a2.sqrt(), b2.sqrt(), c2.sqrt()])
+    // A flat plate has c = 0; only its floor-plane sides matter for the footprint.
+    if a2 > 0.0 && b2 > 0.0 {
+        Some([a2.sqrt(), b2.sqrt(), c2.max(1e-6).sqrt()])
     } else {
         None
     }
@@ -351,7 +352,11 @@ pub fn geometry_from_urdf(
             });
         }
         notes.push(format!("mass {m} kg from the robot TOML (URDF: {mass} kg)"));
-        let com = if mass > 0.0 { moment / mass } else { Vector3::zeros() };
+        let com = if mass > 0.0 {
+            moment / mass
+        } else {
+            Vector3::zeros()
+        };
         (m, com)
     } else if mass > 0.0 {
         (mass, moment / mass)
@@ -375,7 +380,7 @@ pub fn geometry_from_urdf(
             .iter()
             .map(|(m, c, i)| i[(2, 2)] + m * ((c.x - com.x).powi(2) + (c.y - com.y).powi(2)))
             .sum();
-        if !(iz > 0.0) {
+        if iz.is_nan() || iz <= 0.0 {
             return Err(not_mecanum(
                 "the links' <inertia> give no yaw inertia (or set `inertia_kgm2` in the robot TOML)"
                     .into(),
@@ -495,6 +500,16 @@ pub fn geometry_from_urdf(
     let s = in_chassis(&params.sensor_link) * Point3::origin();
 
     // Footprint: every collision shape, projected on the floor.
+    let wheel_radius_of: BTreeMap<&str, f64> = wheel_joints
+        .iter()
+        .map(|j| {
+            let w = wheels
+                .iter()
+                .find(|w| w.joint == j.name)
+                .expect("a wheel per joint");
+            (j.child.link.as_str(), w.radius_m)
+        })
+        .collect();
     let mut pts: Vec<[f64; 2]> = Vec::new();
     for (&name, link) in &links {
         for (k, col) in link.collision.iter().enumerate() {
@@ -516,10 +531,13 @@ pub fn geometry_from_urdf(
                             ));
                             *size
                         }
-                        None => match inertial_box(&link.inertial) {
+                        None => match inertial_box(&link.inertial).or_else(|| {
+                            // A mesh wheel without inertia: a disc of its radius, as wide as it.
+                            wheel_radius_of.get(name).map(|r| [2.0 * r, *r, 2.0 * r])
+                        }) {
                             Some(size) => {
                                 notes.push(format!(
-                                    "link `{name}`: mesh replaced by the box of its <inertial>, {:.3} x {:.3} x {:.3} m",
+                                    "link `{name}`: mesh replaced by the box of its <inertial> (or wheel radius), {:.3} x {:.3} x {:.3} m",
                                     size[0], size[1], size[2]
                                 ));
                                 size

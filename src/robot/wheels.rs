@@ -223,11 +223,14 @@ impl MecanumDrive {
         *wz += (c.rx_m * d[1] - c.ry_m * d[0]) * impulse * self.inv_inertia;
     }
 
-    /// The highest acceleration friction allows straight ahead: mu g cos(roller angle) for
-    /// 45-degree rollers, because each wheel pushes only along its roller axle.
+    /// The highest acceleration friction allows straight ahead, (mu cos a + c_rr sin a) g for
+    /// roller angle a: each wheel pushes along its roller axle (at most mu N) and, while its
+    /// rollers are dragged, along the free direction (at most c_rr N). Below mu g: 0.79 mu g for
+    /// the shipped robot.
     pub fn max_forward_acceleration_mps2(&self) -> f64 {
         let c = &self.contacts[0];
-        4.0 * self.traction_limit_n * c.grip[0].abs() * self.inv_mass
+        4.0 * (self.traction_limit_n * c.grip[0].abs() + self.rolling_limit_n * c.free[0].abs())
+            * self.inv_mass
     }
 }
 
@@ -269,7 +272,12 @@ mod tests {
             (vx - vy + l * wz) / r,
         ];
         for i in 0..4 {
-            assert!((w[i] - expect[i]).abs() < 1e-12, "{i}: {} vs {}", w[i], expect[i]);
+            assert!(
+                (w[i] - expect[i]).abs() < 1e-12,
+                "{i}: {} vs {}",
+                w[i],
+                expect[i]
+            );
         }
         let back = d.forward_kinematics(w);
         assert!((back.vx_mps - vx).abs() < 1e-12);

@@ -71,11 +71,7 @@ fn wall_colliders(arena: &Arena) -> Vec<Collider> {
 
 fn obstacle_collider(o: &Obstacle) -> Collider {
     match *o {
-        Obstacle::Circle {
-            x_m,
-            y_m,
-            radius_m,
-        } => ColliderBuilder::ball(radius_m as f32)
+        Obstacle::Circle { x_m, y_m, radius_m } => ColliderBuilder::ball(radius_m as f32)
             .translation(Vector::new(x_m as f32, y_m as f32))
             .friction(0.3)
             .build(),
@@ -202,7 +198,9 @@ impl World {
         let (vx, vy) = (f64::from(lin.x), f64::from(lin.y));
         let mut v = [c * vx + s * vy, -s * vx + c * vy];
         let mut wz = f64::from(rb.angvel());
-        self.last_contact = self.drive.solve_contacts(&mut v, &mut wz, wheels, self.dt_s);
+        self.last_contact = self
+            .drive
+            .solve_contacts(&mut v, &mut wz, wheels, self.dt_s);
         let world_v = Vector::new((c * v[0] - s * v[1]) as f32, (s * v[0] + c * v[1]) as f32);
         rb.set_linvel(world_v, true);
         rb.set_angvel(wz as f32, true);

@@ -1,0 +1,227 @@
+use std::path::Path;
+
+use super::*;
+use crate::arena::{Boundary, Obstacle};
+use crate::robot::wheels::G_MPS2;
+
+fn robot() -> Robot {
+    Robot::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/mecanum.urdf")).unwrap()
+}
+
+fn origin() -> Pose2 {
+    Pose2 {
+        x_m: 0.0,
+        y_m: 0.0,
+        heading_rad: 0.0,
+    }
+}
+
+/// Steady body-frame velocity over [settle, settle + measure] for a command.
+fn steady(robot: &Robot, v: BodyVelocity) -> (BodyVelocity, DriveReport) {
+    let floor = free_floor(20.0, 0.005);
+    let report = drive(&floor, robot, origin(), v, 3.0).unwrap();
+    let mut w = World::new(&floor, robot, origin()).unwrap();
+    w.command(v);
+    for _ in 0..400 {
+        w.step();
+    }
+    (w.body_velocity(), report)
+}
+
+#[test]
+fn forward_sideways_diagonal_go_where_commanded() {
+    let r = robot();
+    for (vx, vy) in [
+        (0.2, 0.0),
+        (0.0, 0.2),
+        (0.0, -0.2),
+        (0.15, 0.15),
+        (-0.1, 0.1),
+    ] {
+        let (v, rep) = steady(&r, BodyVelocity::new(vx, vy, 0.0));
+        let angle_err = (v.vy_mps.atan2(v.vx_mps) - f64::atan2(vy, vx)).abs();
+        assert!(
+            angle_err < 0.03,
+            "({vx},{vy}): moves at {angle_err} rad off"
+        );
+        assert!(
+            rep.heading_drift_rad.abs() < 0.01,
+            "({vx},{vy}): drift {}",
+            rep.heading_drift_rad
+        );
+        assert!(
+            rep.along_ratio > 0.9 && rep.along_ratio < 1.01,
+            "({vx},{vy}): {}",
+            rep.along_ratio
+        );
+    }
+}
+
+#[test]
+fn sideways_slips_more_than_forward() {
+    let r = robot();
+    let (fwd, fr) = steady(&r, BodyVelocity::new(0.2, 0.0, 0.0));
+    let (side, sr) = steady(&r, BodyVelocity::new(0.0, 0.2, 0.0));
+    let slip = |rep: &DriveReport| rep.mean_slip_mps.iter().sum::<f64>();
+    assert!(
+        slip(&sr) > 5.0 * slip(&fr),
+        "{} vs {}",
+        slip(&sr),
+        slip(&fr)
+    );
+    assert!(
+        side.vy_mps < fwd.vx_mps,
+        "{} vs {}",
+        side.vy_mps,
+        fwd.vx_mps
+    );
+}
+
+#[test]
+fn very_high_friction_tracks_the_command() {
+    let mut r = robot();
+    let base = steady(&r, BodyVelocity::new(0.0, 0.2, 0.0)).0.vy_mps;
+    r.params.wheels.mu_traction = 100.0;
+    let grippy = steady(&r, BodyVelocity::new(0.0, 0.2, 0.0)).0.vy_mps;
+    // The table quantises PWM to whole counts (0.067 rad/s = 2 mm/s at the rim).
+    assert!((grippy - 0.2).abs() < 0.003, "{grippy}");
+    assert!(
+        (grippy - 0.2).abs() < (base - 0.2).abs(),
+        "{grippy} vs {base}"
+    );
+}
+
+#[test]
+fn acceleration_is_capped_by_friction() {
+    let mut r = robot();
+    // Motors far stronger and faster than friction allows.
+    r.params.motor.tau_s = 0.001;
+    r.params.motor.max_wheel_speed_rad_s = 200.0;
+    r.params.calibration.wheel_speed_rad_s = vec![0.0, 0.0, 26.67, 62.22, 106.67, 151.11, 200.0];
+    let floor = free_floor(20.0, 0.005);
+    let mut w = World::new(&floor, &r, origin()).unwrap();
+    w.command(BodyVelocity::new(3.0, 0.0, 0.0));
+    let t = 0.2;
+    for _ in 0..floor.steps.physics_steps_in(t) {
+        w.step();
+    }
+    let a = w.body_velocity().vx_mps / t;
+    let mu_g = r.params.wheels.mu_traction * G_MPS2;
+    let cap = r.drive().max_forward_acceleration_mps2();
+    // 45-degree rollers push along their axles (mu N) and drag along the free direction (c_rr N).
+    let c_rr = r.params.wheels.rolling_resistance;
+    let expect = (r.params.wheels.mu_traction + c_rr) * std::f64::consts::FRAC_1_SQRT_2 * G_MPS2;
+    assert!((cap - expect).abs() < 1e-9);
+    assert!(cap < mu_g);
+    assert!(
+        a <= cap * 1.001 && a > 0.95 * cap,
+        "a = {a}, cap = {cap}, mu g = {mu_g}"
+    );
+    assert!(w.last_contact().saturated.iter().all(|s| *s));
+}
+
+#[test]
+fn mismatch_scales_the_displacement() {
+    let mut r = robot();
+    let floor = free_floor(20.0, 0.005);
+    let v = BodyVelocity::new(0.15, 0.0, 0.0);
+    let nominal = drive(&floor, &r, origin(), v, 4.0).unwrap();
+    r.params.motor.mismatch = 0.8;
+    let slow = drive(&floor, &r, origin(), v, 4.0).unwrap();
+    let ratio = slow.achieved_displacement_m[0] / nominal.achieved_displacement_m[0];
+    assert!((ratio - 0.8).abs() < 0.005, "{ratio}");
+}
+
+fn walled_arena(physics_s: f64, obstacle: bool) -> Arena {
+    let mut a = free_floor(1.0, physics_s);
+    a.field.boundary = Boundary::Walls;
+    a.starts[0].x_m = -0.6;
+    if obstacle {
+        a.obstacles.push(Obstacle::Circle {
+            x_m: 0.3,
+            y_m: 0.0,
+            radius_m: 0.05,
+        });
+    }
+    a.validate().unwrap();
+    a
+}
+
+#[test]
+fn full_speed_into_a_wall_or_obstacle_stops_there() {
+    let mut r = robot();
+    // Faster than the shipped motors allow, to make tunnelling likely if CCD were missing.
+    r.params.motor.max_wheel_speed_rad_s = 60.0;
+    r.params.calibration.wheel_speed_rad_s = vec![0.0, 0.0, 8.0, 18.67, 32.0, 45.33, 60.0];
+    let front = r
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    let mut steps: Vec<f64> = [
+        "robot-open",
+        "robot-obstacle",
+        "tunnel-open",
+        "tunnel-obstacle",
+    ]
+    .iter()
+    .map(|n| {
+        Arena::load(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("arenas/{n}.toml")))
+            .unwrap()
+            .steps
+            .physics_s
+    })
+    .collect();
+    steps.extend([0.001, 0.01, 0.02]);
+    steps.sort_by(f64::total_cmp);
+    steps.dedup();
+    for dt in steps {
+        for obstacle in [false, true] {
+            let a = walled_arena(dt, obstacle);
+            let mut w = World::new(&a, &r, a.starts[0]).unwrap();
+            w.command(BodyVelocity::new(1.8, 0.0, 0.0));
+            let mut max_front: f64 = f64::MIN;
+            for _ in 0..a.steps.physics_steps_in(4.0) {
+                w.step();
+                max_front = max_front.max(w.pose().x_m + front);
+            }
+            let limit = if obstacle { 0.25 } else { 1.0 };
+            // Contacts are resolved within a step: allow half a step's travel of transient overlap.
+            let allowance = 0.5 * 1.8 * dt + 0.003;
+            assert!(
+                max_front < limit + allowance,
+                "dt {dt}, obstacle {obstacle}: front reached {max_front}, limit {limit}"
+            );
+            assert!(
+                w.pose().x_m + front > limit - 0.03,
+                "dt {dt}, obstacle {obstacle}: stopped short at {}",
+                w.pose().x_m + front
+            );
+        }
+    }
+}
+
+#[test]
+fn start_inside_an_obstacle_is_refused() {
+    let mut a = walled_arena(0.005, true);
+    a.starts[0].x_m = 0.25;
+    match World::new(&a, &robot(), a.starts[0]) {
+        Err(e) => assert!(e.to_string().contains("obstacle[0]"), "{e}"),
+        Ok(_) => panic!("the start overlaps the obstacle"),
+    }
+}
+
+#[test]
+fn drive_is_deterministic() {
+    let a =
+        Arena::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("arenas/robot-open.toml")).unwrap();
+    let r = robot();
+    let v = BodyVelocity::new(0.1, 0.05, 0.2);
+    let one = drive(&a, &r, a.starts[0], v, 2.0).unwrap();
+    let two = drive(&a, &r, a.starts[0], v, 2.0).unwrap();
+    assert_eq!(
+        serde_json::to_string(&one).unwrap(),
+        serde_json::to_string(&two).unwrap()
+    );
+}
