@@ -4,6 +4,7 @@
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
 pub mod arena;
 pub mod cli;
+pub mod controller;
 pub mod robot;
 pub mod util;
 pub mod world;

@@ -1,0 +1,125 @@
+//! Casting [paper 5.1; lit: Lochmatter and Martinoli]: move upwind at the casting angle beta to
+//! the wind while in the plume; once it is lost, go on for d_lost, then move crosswind back until
+//! the plume is hit again, and head upwind at beta on the other side.
+use rand_chacha::ChaCha8Rng;
+
+use super::{Controller, ControllerSetup, Motion, Observation};
+use crate::robot::BodyVelocity;
+
+/// Casting parameters at moth scale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CastingParams {
+    /// Angle to the upwind direction [ours: 45 degrees; the paper does not state it].
+    pub beta_rad: f64,
+    /// Distance travelled after losing the plume before turning crosswind [paper: 12 mm].
+    pub d_lost_m: f64,
+    /// Walking speed at moth scale [ours: the surge speed, 26 mm/s].
+    pub speed_mps: f64,
+    /// In the plume while a sample is at or above this voltage [ours].
+    pub threshold_v: f64,
+}
+
+impl Default for CastingParams {
+    fn default() -> Self {
+        CastingParams {
+            beta_rad: std::f64::consts::FRAC_PI_4,
+            d_lost_m: 0.012,
+            speed_mps: 0.026,
+            threshold_v: 0.5,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Never in the plume yet: sweep crosswind.
+    Search,
+    /// In the plume, or lost for less than d_lost: upwind at side * beta.
+    Upwind { since_lost_m: f64 },
+    /// Lost for more than d_lost: crosswind toward -side.
+    Cross,
+}
+
+/// Casting on the robot (posture held; directions from the wind frame).
+#[derive(Debug, Clone)]
+pub struct Casting {
+    params: CastingParams,
+    setup: Option<ControllerSetup>,
+    phase: Phase,
+    /// +1: casting to the left of upwind, -1: to the right.
+    side: f64,
+    speed_mps: f64,
+    d_lost_m: f64,
+}
+
+impl Casting {
+    pub fn new(params: CastingParams) -> Self {
+        Casting {
+            params,
+            setup: None,
+            phase: Phase::Search,
+            side: 1.0,
+            speed_mps: 0.0,
+            d_lost_m: 0.0,
+        }
+    }
+
+    /// Body velocity for a direction given in the wind frame as an angle from upwind.
+    fn toward(&self, from_upwind_rad: f64) -> BodyVelocity {
+        let setup = self.setup.as_ref().expect("reset before tick");
+        let a = setup.upwind_body_rad + from_upwind_rad;
+        BodyVelocity::new(self.speed_mps * a.cos(), self.speed_mps * a.sin(), 0.0)
+    }
+}
+
+impl Default for Casting {
+    fn default() -> Self {
+        Casting::new(CastingParams::default())
+    }
+}
+
+impl Controller for Casting {
+    fn name(&self) -> &str {
+        "casting"
+    }
+    fn reset(&mut self, setup: &ControllerSetup, _rng: ChaCha8Rng) {
+        self.speed_mps = self.params.speed_mps * setup.speed_factor();
+        self.d_lost_m = self.params.d_lost_m * setup.displacement_scale;
+        self.setup = Some(setup.clone());
+        self.phase = Phase::Search;
+        self.side = 1.0;
+    }
+    fn tick(&mut self, obs: &Observation<'_>) -> Motion {
+        let period = self
+            .setup
+            .as_ref()
+            .expect("reset before tick")
+            .control_period_s;
+        let in_plume = obs.samples_v.iter().any(|&v| v >= self.params.threshold_v);
+        self.phase = match (self.phase, in_plume) {
+            (Phase::Search | Phase::Cross, true) => {
+                // Reacquired: cast to the other side of the plume.
+                self.side = -self.side;
+                Phase::Upwind { since_lost_m: 0.0 }
+            }
+            (Phase::Upwind { .. }, true) => Phase::Upwind { since_lost_m: 0.0 },
+            (Phase::Upwind { since_lost_m }, false) => {
+                let d = since_lost_m + self.speed_mps * period;
+                if d > self.d_lost_m {
+                    Phase::Cross
+                } else {
+                    Phase::Upwind { since_lost_m: d }
+                }
+            }
+            (other, false) => other,
+        };
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        match self.phase {
+            Phase::Search => Motion::new(self.toward(self.side * half_pi), "search"),
+            Phase::Upwind { .. } => {
+                Motion::new(self.toward(self.side * self.params.beta_rad), "upwind")
+            }
+            Phase::Cross => Motion::new(self.toward(-self.side * half_pi), "cross"),
+        }
+    }
+}

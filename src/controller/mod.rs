@@ -1,0 +1,123 @@
+//! Controllers: what the robot does with its sensor samples (paper section 6.1, MODELS.md 9).
+//!
+//! At every control tick (0.4 s on the paper's robot) a controller receives the sensor samples
+//! taken since the last tick (10 Hz, in volts) and returns a body-frame motion for the next
+//! period, which the feedforward loop executes. It knows what the arena states about the fan
+//! (the upwind direction, in its own body frame, at the start) and nothing else about the world.
+//! It owns its random stream, seeded by the trial runner from the controller seed, so two
+//! controllers can face the same plume and a trial stays a pure function of its seeds.
+//!
+//! Built in: [`RandomWalk`] (the floor), [`PMoth`] and [`Casting`] (the paper's baselines); the
+//! GP controller lives beside the GP model. Implement [`Controller`] to bring your own.
+use rand_chacha::ChaCha8Rng;
+
+use crate::robot::BodyVelocity;
+
+mod casting;
+mod pmoth;
+mod random;
+
+pub use casting::{Casting, CastingParams};
+pub use pmoth::{PMoth, PMothMachine, PMothParams, PMothPhase};
+pub use random::{RandomWalk, RandomWalkParams};
+
+/// Moth-scale time over which the training displacement is measured: 3 camera frames at 15 Hz
+/// (x_t - x_t-3) [paper 4.3].
+pub const MOTH_WINDOW_S: f64 = 3.0 / 15.0;
+
+/// What a controller is told once, before the first tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerSetup {
+    /// Time between ticks (s) [paper: 0.4 s].
+    pub control_period_s: f64,
+    /// Time between sensor samples (s) [paper: 0.1 s].
+    pub sensor_period_s: f64,
+    /// Upwind direction in the robot's body frame at the start (rad, counter-clockwise from
+    /// the body's forward axis). The arena states the fan; the robot knows how it was placed.
+    pub upwind_body_rad: f64,
+    /// Robot metres per moth metre. A moth displacement d over [`MOTH_WINDOW_S`] becomes S d
+    /// over one control period, so moth speeds become robot speeds times
+    /// S * MOTH_WINDOW_S / control_period_s (see [`ControllerSetup::speed_factor`]).
+    pub displacement_scale: f64,
+}
+
+impl ControllerSetup {
+    /// Factor from moth speeds (m/s) to robot speeds (m/s) under the displacement scale.
+    pub fn speed_factor(&self) -> f64 {
+        self.displacement_scale * MOTH_WINDOW_S / self.control_period_s
+    }
+
+    /// Rotates a wind-frame vector (x downwind, y to the left of downwind) into the body frame.
+    pub fn wind_to_body(&self, v: [f64; 2]) -> [f64; 2] {
+        // Downwind in the body frame is upwind + pi.
+        let (s, c) = (self.upwind_body_rad + std::f64::consts::PI).sin_cos();
+        [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+    }
+}
+
+/// The samples a controller receives at one tick.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    /// Time of the tick since the trial started (s).
+    pub t_s: f64,
+    /// Sensor voltages sampled since the previous tick, oldest first (V).
+    pub samples_v: &'a [f64],
+}
+
+/// A body-frame motion for the next control period, with a label of the controller's state
+/// (written to trajectories and used to colour plots).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    pub velocity: BodyVelocity,
+    pub state: &'static str,
+}
+
+impl Motion {
+    pub fn new(velocity: BodyVelocity, state: &'static str) -> Self {
+        Motion { velocity, state }
+    }
+    pub fn stop(state: &'static str) -> Self {
+        Motion::new(BodyVelocity::default(), state)
+    }
+}
+
+/// A plume-tracing strategy. Implement it in your own crate to run your strategy through the
+/// trial runner, batches, sweeps and comparisons.
+pub trait Controller: Send {
+    /// Short name used in reports (`gp`, `pmoth`, ...).
+    fn name(&self) -> &str;
+    /// Called once before the first tick of every trial. `rng` is this trial's controller stream.
+    fn reset(&mut self, setup: &ControllerSetup, rng: ChaCha8Rng);
+    /// Called every control period with the samples since the last tick.
+    fn tick(&mut self, obs: &Observation<'_>) -> Motion;
+}
+
+/// Rising edges above `threshold_v` in a sample stream: counts crossings from below to at-or-above.
+#[derive(Debug, Clone, Copy)]
+pub struct HitDetector {
+    pub threshold_v: f64,
+    above: bool,
+}
+
+impl HitDetector {
+    pub fn new(threshold_v: f64) -> Self {
+        HitDetector {
+            threshold_v,
+            above: false,
+        }
+    }
+    /// Feeds one sample; true when it is a rising edge.
+    pub fn feed(&mut self, v: f64) -> bool {
+        let now = v >= self.threshold_v;
+        let edge = now && !self.above;
+        self.above = now;
+        edge
+    }
+    /// Whether the last sample was above the threshold.
+    pub fn is_above(&self) -> bool {
+        self.above
+    }
+}
+
+#[cfg(test)]
+mod tests;
