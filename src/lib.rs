@@ -5,6 +5,7 @@
 pub mod arena;
 pub mod cli;
 pub mod controller;
+pub mod experiment;
 pub mod robot;
 pub mod util;
 pub mod world;
