@@ -4,4 +4,6 @@
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
 pub mod arena;
 pub mod cli;
+pub mod plume;
+pub mod sensor;
 pub mod util;

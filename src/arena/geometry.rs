@@ -52,11 +52,7 @@ impl Obstacle {
     /// Signed distance from (x, y) to the obstacle's surface: negative inside.
     pub fn signed_distance(&self, x: f64, y: f64) -> f64 {
         match *self {
-            Obstacle::Circle {
-                x_m,
-                y_m,
-                radius_m,
-            } => (x - x_m).hypot(y - y_m) - radius_m,
+            Obstacle::Circle { x_m, y_m, radius_m } => (x - x_m).hypot(y - y_m) - radius_m,
             Obstacle::Box {
                 x_m,
                 y_m,
@@ -90,11 +86,7 @@ impl Obstacle {
             (clean(ox + c * dx - s * dy), clean(oy + s * dx + c * dy))
         };
         match *self {
-            Obstacle::Circle {
-                x_m,
-                y_m,
-                radius_m,
-            } => {
+            Obstacle::Circle { x_m, y_m, radius_m } => {
                 let (x, y) = rot(x_m, y_m);
                 Obstacle::Circle {
                     x_m: x,
@@ -136,11 +128,7 @@ impl Obstacle {
             Ok(())
         };
         match *self {
-            Obstacle::Circle {
-                x_m,
-                y_m,
-                radius_m,
-            } => {
+            Obstacle::Circle { x_m, y_m, radius_m } => {
                 check("x_m", x_m, false)?;
                 check("y_m", y_m, false)?;
                 check("radius_m", radius_m, true)

@@ -10,9 +10,11 @@ use serde::{Deserialize, Serialize};
 
 mod error;
 mod geometry;
+mod plume;
 
 pub use error::ArenaError;
 pub use geometry::{Obstacle, Pose2};
+pub use plume::PlumeConfig;
 
 /// How the field's edge behaves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -182,6 +184,9 @@ pub struct Arena {
     pub time_limit_s: f64,
     #[serde(default)]
     pub steps: Steps,
+    /// The synthetic plume's parameters (`[plume]`, MODELS.md sections 3 and 4).
+    #[serde(default)]
+    pub plume: PlumeConfig,
     /// Where this arena was read from (not part of the file).
     #[serde(skip)]
     pub origin: Option<PathBuf>,
@@ -392,7 +397,10 @@ impl Arena {
         if self.time_limit_s > 86_400.0 {
             return Err(bad(
                 "time_limit_s",
-                format!("{} s is more than a day of simulated time", self.time_limit_s),
+                format!(
+                    "{} s is more than a day of simulated time",
+                    self.time_limit_s
+                ),
             ));
         }
 
@@ -434,6 +442,9 @@ impl Arena {
                 ),
             ));
         }
+        self.plume
+            .validate()
+            .map_err(|(field, problem)| bad(&field, problem))?;
         Ok(())
     }
 

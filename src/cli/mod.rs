@@ -6,17 +6,28 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod plume;
+
 #[derive(Debug, Parser)]
-#[command(name = "cpt-arena", version, about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller")]
+#[command(
+    name = "cpt-arena",
+    version,
+    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Run the synthetic plume of an arena and map what a MiCS5524 would read.
+    Plume(plume::PlumeArgs),
+}
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    match cli.command {}
+    match cli.command {
+        Command::Plume(args) => plume::run(args),
+    }
 }

@@ -1,0 +1,309 @@
+//! The wind (MODELS.md section 3): the fan's uniform mean flow, a coloured-noise meander of the
+//! lateral velocity at the field's four corners interpolated inside, the potential flow around
+//! each obstacle with extra mixing in its wake, and side walls that the flow does not cross.
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::arena::{Arena, Boundary, Obstacle};
+
+/// One obstacle as the flow sees it. Boxes are treated, for the flow only, as the circle of equal
+/// area; puffs are still kept out of the exact box (see `project_out`).
+#[derive(Debug, Clone)]
+pub(crate) struct FlowObstacle {
+    pub cx: f64,
+    pub cy: f64,
+    /// Radius of the (equivalent) circle of the potential flow, m.
+    pub a: f64,
+    pub a2: f64,
+    pub shape: Shape,
+    /// Free-stream velocity at the centre (mean + meander), refreshed every step.
+    pub vx_inf: f64,
+    pub vy_inf: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Shape {
+    Circle,
+    /// Half sizes and the rotation of the box.
+    Box {
+        hx: f64,
+        hy: f64,
+        cos: f64,
+        sin: f64,
+    },
+}
+
+/// The wind field of one arena. Plain data; [`WindField::step`] advances the meander.
+#[derive(Debug, Clone)]
+pub struct WindField {
+    speed_mps: f64,
+    /// Downwind unit vector.
+    dx: f64,
+    dy: f64,
+    x0: f64,
+    y0: f64,
+    inv_w: f64,
+    inv_h: f64,
+    /// Meander filter: gain, damping, natural frequency.
+    gain: f64,
+    zeta: f64,
+    omega: f64,
+    /// Lateral velocity and its rate at the corners (x0,y0), (x1,y0), (x0,y1), (x1,y1).
+    v: [f64; 4],
+    vdot: [f64; 4],
+    pub(crate) obstacles: Vec<FlowObstacle>,
+    wake_mixing: f64,
+    wake_length_diameters: f64,
+    /// Side walls (walled field only): wall-normal flow ramps to zero within this distance.
+    wall_x: Option<f64>,
+    wall_y: Option<f64>,
+    x1: f64,
+    y1: f64,
+}
+
+impl WindField {
+    /// The wind of a validated arena.
+    pub fn new(arena: &Arena) -> WindField {
+        let f = &arena.field;
+        let (dx, dy) = arena.wind.downwind();
+        let cfg = &arena.plume;
+        let obstacles = arena
+            .obstacles
+            .iter()
+            .map(|o| match *o {
+                Obstacle::Circle { x_m, y_m, radius_m } => FlowObstacle {
+                    cx: x_m,
+                    cy: y_m,
+                    a: radius_m,
+                    a2: radius_m * radius_m,
+                    shape: Shape::Circle,
+                    vx_inf: 0.0,
+                    vy_inf: 0.0,
+                },
+                Obstacle::Box {
+                    x_m,
+                    y_m,
+                    size_x_m,
+                    size_y_m,
+                    angle_rad,
+                } => {
+                    let a = (size_x_m * size_y_m / std::f64::consts::PI).sqrt();
+                    FlowObstacle {
+                        cx: x_m,
+                        cy: y_m,
+                        a,
+                        a2: a * a,
+                        shape: Shape::Box {
+                            hx: 0.5 * size_x_m,
+                            hy: 0.5 * size_y_m,
+                            cos: angle_rad.cos(),
+                            sin: angle_rad.sin(),
+                        },
+                        vx_inf: 0.0,
+                        vy_inf: 0.0,
+                    }
+                }
+            })
+            .collect();
+        // A wall is a side wall when the mean flow runs along it; the edges the flow crosses are
+        // the tunnel's inlet and outlet screens.
+        let (wall_x, wall_y) = match f.boundary {
+            Boundary::Open => (None, None),
+            Boundary::Walls => (
+                (dx.abs() < 0.7).then_some(cfg.wall_layer_fraction * f.width_m()),
+                (dy.abs() < 0.7).then_some(cfg.wall_layer_fraction * f.height_m()),
+            ),
+        };
+        let mut w = WindField {
+            speed_mps: arena.wind.speed_mps,
+            dx,
+            dy,
+            x0: f.x_min_m,
+            y0: f.y_min_m,
+            x1: f.x_max_m,
+            y1: f.y_max_m,
+            inv_w: 1.0 / f.width_m(),
+            inv_h: 1.0 / f.height_m(),
+            gain: cfg.meander_gain,
+            zeta: cfg.meander_damping,
+            omega: cfg.meander_omega_radps,
+            v: [0.0; 4],
+            vdot: [0.0; 4],
+            obstacles,
+            wake_mixing: cfg.wake_mixing,
+            wake_length_diameters: cfg.wake_length_diameters,
+            wall_x,
+            wall_y,
+        };
+        w.refresh_free_stream();
+        w
+    }
+
+    /// True when the meander is switched off (gain 0): the step then skips it.
+    pub fn meander_enabled(&self) -> bool {
+        self.gain > 0.0
+    }
+
+    /// Starts the meander in its stationary distribution, so that a trial does not begin with a
+    /// straight plume. Uses the continuous-time stationary variances of the filter.
+    pub fn randomise_meander<R: Rng + ?Sized>(&mut self, rng: &mut R) {
+        if !self.meander_enabled() {
+            return;
+        }
+        // For x'' + 2 z w x' + w^2 x = G w^2 xi: var(x) = G^2 w / (4 z), var(x') = G^2 w^3 / (4 z).
+        let sd_v = self.gain * (self.omega / (4.0 * self.zeta)).sqrt();
+        let sd_vdot = sd_v * self.omega;
+        for i in 0..4 {
+            let a: f64 = StandardNormal.sample(rng);
+            let b: f64 = StandardNormal.sample(rng);
+            self.v[i] = sd_v * a;
+            self.vdot[i] = sd_vdot * b;
+        }
+        self.refresh_free_stream();
+    }
+
+    /// Advances the corner meander by `dt_s` with Euler-Maruyama (the white noise scaled by
+    /// sqrt(dt), velocity updated with the new rate: semi-implicit, stable for w dt < 2).
+    pub fn step<R: Rng + ?Sized>(&mut self, dt_s: f64, rng: &mut R) {
+        if self.meander_enabled() {
+            let w2 = self.omega * self.omega;
+            let kick = self.gain * w2 * dt_s.sqrt();
+            let damp = 2.0 * self.zeta * self.omega;
+            for i in 0..4 {
+                let xi: f64 = StandardNormal.sample(rng);
+                self.vdot[i] += (-damp * self.vdot[i] - w2 * self.v[i]) * dt_s + kick * xi;
+                self.v[i] += self.vdot[i] * dt_s;
+            }
+        }
+        self.refresh_free_stream();
+    }
+
+    fn refresh_free_stream(&mut self) {
+        for k in 0..self.obstacles.len() {
+            let (cx, cy) = (self.obstacles[k].cx, self.obstacles[k].cy);
+            let (u, v) = self.base_velocity(cx, cy);
+            self.obstacles[k].vx_inf = u;
+            self.obstacles[k].vy_inf = v;
+        }
+    }
+
+    /// The meander's lateral velocity at (x, y), m/s (positive to the left of downwind).
+    #[inline]
+    pub fn meander_mps(&self, x: f64, y: f64) -> f64 {
+        if !self.meander_enabled() {
+            return 0.0;
+        }
+        let s = ((x - self.x0) * self.inv_w).clamp(0.0, 1.0);
+        let t = ((y - self.y0) * self.inv_h).clamp(0.0, 1.0);
+        let bottom = self.v[0] + s * (self.v[1] - self.v[0]);
+        let top = self.v[2] + s * (self.v[3] - self.v[2]);
+        bottom + t * (top - bottom)
+    }
+
+    /// Mean flow plus meander, without obstacles or walls.
+    #[inline]
+    fn base_velocity(&self, x: f64, y: f64) -> (f64, f64) {
+        let m = self.meander_mps(x, y);
+        (
+            self.speed_mps * self.dx - m * self.dy,
+            self.speed_mps * self.dy + m * self.dx,
+        )
+    }
+
+    /// The air velocity at (x, y), m/s.
+    #[inline]
+    pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
+        let (mut u, mut v) = self.base_velocity(x, y);
+        for o in &self.obstacles {
+            // Potential flow around a circle of radius a in the free stream V:
+            // u + i v = -a^2 conj(V) / conj(z)^2, z = (x - cx) + i (y - cy).
+            let ex = x - o.cx;
+            let ey = y - o.cy;
+            let r2 = (ex * ex + ey * ey).max(o.a2);
+            let k = o.a2 / (r2 * r2);
+            let c = ex * ex - ey * ey;
+            let s = 2.0 * ex * ey;
+            u -= k * (o.vx_inf * c + o.vy_inf * s);
+            v -= k * (o.vx_inf * s - o.vy_inf * c);
+        }
+        if let Some(layer) = self.wall_y {
+            let d = (y - self.y0).min(self.y1 - y).max(0.0);
+            if d < layer {
+                v *= d / layer;
+            }
+        }
+        if let Some(layer) = self.wall_x {
+            let d = (x - self.x0).min(self.x1 - x).max(0.0);
+            if d < layer {
+                u *= d / layer;
+            }
+        }
+        (u, v)
+    }
+
+    /// The extra diffusivity of obstacle wakes at (x, y), m^2/s: wake_mixing |V| a at the wake's
+    /// centre line just behind the obstacle, Gaussian across (width growing downstream), falling
+    /// linearly to zero at the wake's end.
+    #[inline]
+    pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
+        let mut d = 0.0;
+        for o in &self.obstacles {
+            let speed = o.vx_inf.hypot(o.vy_inf);
+            if speed <= 0.0 {
+                continue;
+            }
+            let (ux, uy) = (o.vx_inf / speed, o.vy_inf / speed);
+            let (ex, ey) = (x - o.cx, y - o.cy);
+            let along = ex * ux + ey * uy;
+            let length = self.wake_length_diameters * 2.0 * o.a;
+            if along <= 0.0 || along >= length {
+                continue;
+            }
+            let across = -ex * uy + ey * ux;
+            let b = o.a * (1.0 + 0.5 * along / length);
+            d += self.wake_mixing
+                * speed
+                * o.a
+                * (-(across * across) / (2.0 * b * b)).exp()
+                * (1.0 - along / length);
+        }
+        d
+    }
+
+    /// Moves (x, y) out of every obstacle it lies in, onto the nearest surface point.
+    #[inline]
+    pub(crate) fn project_out(&self, x: &mut f64, y: &mut f64) {
+        const PUSH: f64 = 1.0 + 1e-9;
+        for o in &self.obstacles {
+            let (ex, ey) = (*x - o.cx, *y - o.cy);
+            match o.shape {
+                Shape::Circle => {
+                    let r2 = ex * ex + ey * ey;
+                    if r2 < o.a2 {
+                        let r = r2.sqrt();
+                        let (nx, ny) = if r > 0.0 {
+                            (ex / r, ey / r)
+                        } else {
+                            (-self.dy, self.dx)
+                        };
+                        *x = o.cx + nx * o.a * PUSH;
+                        *y = o.cy + ny * o.a * PUSH;
+                    }
+                }
+                Shape::Box { hx, hy, cos, sin } => {
+                    let mut lx = cos * ex + sin * ey;
+                    let mut ly = -sin * ex + cos * ey;
+                    if lx.abs() < hx && ly.abs() < hy {
+                        if hx - lx.abs() < hy - ly.abs() {
+                            lx = hx.copysign(lx) * PUSH;
+                        } else {
+                            ly = hy.copysign(ly) * PUSH;
+                        }
+                        *x = o.cx + cos * lx - sin * ly;
+                        *y = o.cy + sin * lx + cos * ly;
+                    }
+                }
+            }
+        }
+    }
+}

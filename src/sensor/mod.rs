@@ -1,0 +1,374 @@
+//! The MiCS5524 alcohol sensor on the Adafruit breakout, read by a 10-bit ADC (MODELS.md
+//! section 5).
+//!
+//! - Steady state: Rs/R0 = min(1, A C^-B), C in ppm.
+//! - Dynamics: the sensing state s = ln(R0 / Rs) (log conductance, 0 in clean air) follows
+//!   ds/dt = (s_target - s) / tau, with tau = tau_rise while s rises and tau_decay while it falls,
+//!   discretised exactly for a concentration held over the step: s += (s_target - s)(1 - e^(-dt/tau)).
+//! - Output: AOUT = Vcc RL / (RL + Rs); the ADC adds Gaussian noise and quantises.
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// The sensor's parameters (a `[sensor]` table in a robot or arena file). Units are SI.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mics5524Params {
+    /// A of Rs/R0 = min(1, A C^-B). [lit: datasheet fit, 1.8]
+    pub curve_a: f64,
+    /// B of Rs/R0 = min(1, A C^-B). [lit: datasheet fit, 0.41]
+    pub curve_b: f64,
+    /// Sensing resistance in clean air, ohm. [ours: 400 kOhm, datasheet range 100-1500 kOhm]
+    pub r0_ohm: f64,
+    /// Time constant while the gas rises, s. [ours: 0.3]
+    pub tau_rise_s: f64,
+    /// Time constant while the gas falls, s. [ours: 1.5]
+    pub tau_decay_s: f64,
+    /// Supply of the breakout, V. [breakout schematic: 5]
+    pub vcc_v: f64,
+    /// Load resistor of the breakout's divider, ohm. [breakout schematic: 10 kOhm]
+    pub load_ohm: f64,
+    /// ADC resolution, bits. [paper: Arduino Mega, 10]
+    pub adc_bits: u32,
+    /// ADC reference (full scale), V. [Arduino: 5]
+    pub adc_reference_v: f64,
+    /// Standard deviation of the Gaussian noise added before quantisation, V. [ours: 2 mV]
+    pub noise_v: f64,
+    /// Sampling period, s. [paper: robot 0.1 s; the wind-tunnel array 0.01 s]
+    pub sample_period_s: f64,
+}
+
+impl Default for Mics5524Params {
+    fn default() -> Self {
+        Mics5524Params {
+            curve_a: 1.8,
+            curve_b: 0.41,
+            r0_ohm: 400.0e3,
+            tau_rise_s: 0.3,
+            tau_decay_s: 1.5,
+            vcc_v: 5.0,
+            load_ohm: 10.0e3,
+            adc_bits: 10,
+            adc_reference_v: 5.0,
+            noise_v: 0.002,
+            sample_period_s: 0.1,
+        }
+    }
+}
+
+impl Mics5524Params {
+    /// Checks every value; on error returns (field name, problem).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let positive = |name: &str, v: f64| -> Result<(), (String, String)> {
+            if !v.is_finite() {
+                Err((name.into(), format!("must be a finite number, got {v}")))
+            } else if v <= 0.0 {
+                Err((name.into(), format!("must be positive, got {v}")))
+            } else {
+                Ok(())
+            }
+        };
+        positive("curve_a", self.curve_a)?;
+        positive("curve_b", self.curve_b)?;
+        positive("r0_ohm", self.r0_ohm)?;
+        positive("tau_rise_s", self.tau_rise_s)?;
+        positive("tau_decay_s", self.tau_decay_s)?;
+        positive("vcc_v", self.vcc_v)?;
+        positive("load_ohm", self.load_ohm)?;
+        positive("adc_reference_v", self.adc_reference_v)?;
+        positive("sample_period_s", self.sample_period_s)?;
+        if !self.noise_v.is_finite() || self.noise_v < 0.0 {
+            return Err((
+                "noise_v".into(),
+                format!(
+                    "must be a finite, non-negative voltage, got {}",
+                    self.noise_v
+                ),
+            ));
+        }
+        if !(1..=24).contains(&self.adc_bits) {
+            return Err((
+                "adc_bits".into(),
+                format!("must be 1..=24, got {}", self.adc_bits),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Rs/R0 at a steady concentration (ppm).
+    pub fn rs_ratio(&self, ppm: f64) -> f64 {
+        if ppm > 0.0 {
+            (self.curve_a * ppm.powf(-self.curve_b)).min(1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// Divider output (V) for a sensing resistance.
+    pub fn divider_v(&self, rs_ohm: f64) -> f64 {
+        self.vcc_v * self.load_ohm / (self.load_ohm + rs_ohm)
+    }
+
+    /// Noise-free steady-state output at a concentration, V.
+    pub fn steady_volts(&self, ppm: f64) -> f64 {
+        self.divider_v(self.r0_ohm * self.rs_ratio(ppm))
+    }
+
+    /// Noise-free output in clean air, V (0.12 V with the defaults).
+    pub fn clean_air_volts(&self) -> f64 {
+        self.divider_v(self.r0_ohm)
+    }
+
+    /// One ADC count, V.
+    pub fn lsb_v(&self) -> f64 {
+        self.adc_reference_v / (1u64 << self.adc_bits) as f64
+    }
+}
+
+/// A MiCS5524 breakout: its sensing state and its ADC.
+#[derive(Debug, Clone)]
+pub struct Mics5524 {
+    params: Mics5524Params,
+    /// ln(R0 / Rs): 0 in clean air.
+    state: f64,
+    /// ln(A): the target state is max(0, B ln C - ln A).
+    ln_a: f64,
+    /// Cached step factors 1 - exp(-dt / tau) for the last dt.
+    cached_dt: f64,
+    alpha_rise: f64,
+    alpha_decay: f64,
+    counts: f64,
+}
+
+impl Mics5524 {
+    /// A sensor in clean-air equilibrium. Validate `params` first (see
+    /// [`Mics5524Params::validate`]); [`Mics5524::try_new`] does both.
+    pub fn new(params: Mics5524Params) -> Mics5524 {
+        let ln_a = params.curve_a.ln();
+        let counts = (1u64 << params.adc_bits) as f64;
+        Mics5524 {
+            params,
+            state: 0.0,
+            ln_a,
+            cached_dt: f64::NAN,
+            alpha_rise: 0.0,
+            alpha_decay: 0.0,
+            counts,
+        }
+    }
+
+    /// Validates the parameters and builds the sensor.
+    pub fn try_new(params: Mics5524Params) -> Result<Mics5524, (String, String)> {
+        params.validate()?;
+        Ok(Mics5524::new(params))
+    }
+
+    pub fn params(&self) -> &Mics5524Params {
+        &self.params
+    }
+
+    /// Advances the sensor by `dt_s` while it is exposed to `ppm` (held over the step).
+    #[inline]
+    pub fn step(&mut self, dt_s: f64, ppm: f64) {
+        if dt_s != self.cached_dt {
+            self.cached_dt = dt_s;
+            self.alpha_rise = -(-dt_s / self.params.tau_rise_s).exp_m1();
+            self.alpha_decay = -(-dt_s / self.params.tau_decay_s).exp_m1();
+        }
+        // Below ~4 ppm the curve saturates at Rs = R0: skip the logarithm.
+        let target = if ppm > 0.0 {
+            (self.params.curve_b * ppm.ln() - self.ln_a).max(0.0)
+        } else {
+            0.0
+        };
+        let alpha = if target > self.state {
+            self.alpha_rise
+        } else {
+            self.alpha_decay
+        };
+        self.state += (target - self.state) * alpha;
+    }
+
+    /// The sensing resistance now, ohm.
+    pub fn rs_ohm(&self) -> f64 {
+        self.params.r0_ohm * (-self.state).exp()
+    }
+
+    /// The noise-free analog output now, V.
+    pub fn volts(&self) -> f64 {
+        self.params.divider_v(self.rs_ohm())
+    }
+
+    /// One ADC reading: the analog output plus Gaussian noise, quantised to the ADC's counts and
+    /// returned in volts (count x reference / 2^bits).
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        self.sample_count(rng) as f64 * self.params.lsb_v()
+    }
+
+    /// One ADC reading as a count (0 ..= 2^bits - 1).
+    pub fn sample_count<R: Rng + ?Sized>(&self, rng: &mut R) -> u32 {
+        let mut v = self.volts();
+        if self.params.noise_v > 0.0 {
+            let xi: f64 = StandardNormal.sample(rng);
+            v += self.params.noise_v * xi;
+        }
+        let code = (v / self.params.lsb_v())
+            .floor()
+            .clamp(0.0, self.counts - 1.0);
+        code as u32
+    }
+}
+
+/// A sample clock: ticks once every `period_s` of simulated time, without drift (it counts
+/// samples, and compares with a 1 ns tolerance so that 0.1 s = 20 x 5 ms ticks on time).
+#[derive(Debug, Clone)]
+pub struct SampleClock {
+    period_s: f64,
+    time_s: f64,
+    samples: u64,
+}
+
+impl SampleClock {
+    /// A clock whose first tick comes at t = 0 (on the first [`SampleClock::advance`]).
+    pub fn new(period_s: f64) -> SampleClock {
+        SampleClock {
+            period_s,
+            time_s: 0.0,
+            samples: 0,
+        }
+    }
+
+    /// True when a sample is due at the current time; then moves time on by `dt_s`.
+    /// Call once per step, before advancing the models.
+    pub fn due_then_advance(&mut self, dt_s: f64) -> bool {
+        let due = self.time_s + 1e-9 >= self.samples as f64 * self.period_s;
+        if due {
+            self.samples += 1;
+        }
+        self.time_s += dt_s;
+        due
+    }
+
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+}
+
+/// Counts odour detections as rising edges of a sampled signal [paper 3.3, figure 6c]: an edge
+/// when the signal climbs `threshold_v` above its minimum over the last `window` samples; the
+/// detector re-arms once the rise falls back below half the threshold.
+#[derive(Debug, Clone)]
+pub struct EdgeDetector {
+    threshold_v: f64,
+    history: Vec<f64>,
+    next: usize,
+    filled: usize,
+    armed: bool,
+    edges: u64,
+}
+
+impl EdgeDetector {
+    /// `window_samples` >= 1 samples of history (e.g. 0.5 s at 10 Hz: 5).
+    pub fn new(threshold_v: f64, window_samples: usize) -> EdgeDetector {
+        EdgeDetector {
+            threshold_v,
+            history: vec![0.0; window_samples.max(1)],
+            next: 0,
+            filled: 0,
+            armed: true,
+            edges: 0,
+        }
+    }
+
+    /// Feeds one sample; true when it completes a rising edge.
+    pub fn push(&mut self, v: f64) -> bool {
+        let base = if self.filled == 0 {
+            v
+        } else {
+            self.history[..self.filled]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min)
+        };
+        let rise = v - base;
+        let mut edge = false;
+        if self.armed && rise >= self.threshold_v {
+            self.armed = false;
+            self.edges += 1;
+            edge = true;
+        } else if !self.armed && rise < 0.5 * self.threshold_v {
+            self.armed = true;
+        }
+        self.history[self.next] = v;
+        self.next = (self.next + 1) % self.history.len();
+        self.filled = (self.filled + 1).min(self.history.len());
+        edge
+    }
+
+    pub fn edges(&self) -> u64 {
+        self.edges
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clean_air_and_curve() {
+        let p = Mics5524Params::default();
+        assert!((p.clean_air_volts() - 5.0 * 10.0 / 410.0).abs() < 1e-12);
+        assert_eq!(p.rs_ratio(1.0), 1.0);
+        assert!((p.rs_ratio(100.0) - 1.8 * 100f64.powf(-0.41)).abs() < 1e-12);
+        let s = Mics5524::new(p.clone());
+        assert!((s.volts() - p.clean_air_volts()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn steady_state_is_reached() {
+        let p = Mics5524Params::default();
+        let mut s = Mics5524::new(p.clone());
+        for _ in 0..2000 {
+            s.step(0.005, 200.0);
+        }
+        assert!((s.volts() - p.steady_volts(200.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn refuses_bad_tau() {
+        let p = Mics5524Params {
+            tau_rise_s: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().0, "tau_rise_s");
+        let p = Mics5524Params {
+            tau_decay_s: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().0, "tau_decay_s");
+    }
+
+    #[test]
+    fn clock_ticks_on_time() {
+        let mut c = SampleClock::new(0.1);
+        let ticks: Vec<bool> = (0..41).map(|_| c.due_then_advance(0.005)).collect();
+        let at: Vec<usize> = ticks
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| **t)
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(at, vec![0, 20, 40]);
+    }
+
+    #[test]
+    fn edges_count_pulses() {
+        let mut d = EdgeDetector::new(0.05, 5);
+        let mut n = 0;
+        for k in 0..100 {
+            let v = if k % 10 < 2 { 0.4 } else { 0.12 };
+            n += d.push(v) as u32;
+        }
+        assert_eq!(n, 10);
+    }
+}
