@@ -366,7 +366,11 @@ mod tests {
         let mut d = EdgeDetector::new(0.05, 5);
         let mut n = 0;
         for k in 0..100 {
-            let v = if (5..7).contains(&(k % 10)) { 0.4 } else { 0.12 };
+            let v = if (5..7).contains(&(k % 10)) {
+                0.4
+            } else {
+                0.12
+            };
             n += d.push(v) as u32;
         }
         assert_eq!(n, 10);

@@ -1,0 +1,131 @@
+//! End-to-end runs of `cpt-arena plume` through the real binary.
+use std::path::Path;
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_cpt-arena");
+const FILES: [&str; 6] = [
+    "mean_map.csv",
+    "mean_map.svg",
+    "detection_rate.csv",
+    "detection_rate.svg",
+    "probe.csv",
+    "snapshot.svg",
+];
+
+fn arena(name: &str) -> String {
+    format!("{}/arenas/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn plume(args: &[&str], out: &Path) -> Output {
+    Command::new(BIN)
+        .arg("plume")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn writes_every_output_and_the_same_seed_gives_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    let args = [
+        "--arena",
+        &arena("tunnel-obstacle"),
+        "--duration",
+        "5",
+        "--probe",
+        "0.1,0",
+        "--probe",
+        "0.45,-0.05",
+        "--grid",
+        "11",
+    ];
+    for out in [&a, &b] {
+        let o = plume(&args, out);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in FILES {
+        let x = std::fs::read(a.join(f)).unwrap();
+        assert!(!x.is_empty(), "{f} is empty");
+        assert_eq!(
+            x,
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between runs"
+        );
+    }
+    let mut other = args.to_vec();
+    other.extend(["--seed", "2"]);
+    assert!(plume(&other, &c).status.success());
+    assert_ne!(
+        std::fs::read(a.join("probe.csv")).unwrap(),
+        std::fs::read(c.join("probe.csv")).unwrap()
+    );
+
+    let probe = std::fs::read_to_string(a.join("probe.csv")).unwrap();
+    let mut lines = probe.lines();
+    assert_eq!(lines.next(), Some("time_s,probe,x_m,y_m,ppm,volts"));
+    // 5 s at 10 Hz, two probes.
+    assert_eq!(lines.count(), 2 * 50);
+    let mean = std::fs::read_to_string(a.join("mean_map.csv")).unwrap();
+    assert!(mean.starts_with("x_m,y_m,mean_volts,mean_ppm\n"));
+    assert_eq!(mean.lines().count(), 1 + 11 * 4);
+    let det = std::fs::read_to_string(a.join("detection_rate.csv")).unwrap();
+    assert!(det.starts_with("x_m,y_m,edges,pulses,rate\n"));
+    for f in ["mean_map.svg", "detection_rate.svg", "snapshot.svg"] {
+        let s = std::fs::read_to_string(a.join(f)).unwrap();
+        assert!(
+            s.starts_with("<svg") && s.trim_end().ends_with("</svg>"),
+            "{f}"
+        );
+    }
+}
+
+fn assert_refused(args: &[&str], needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let o = plume(args, &dir.path().join("out"));
+    assert_eq!(o.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one message: {err}");
+    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
+}
+
+#[test]
+fn bad_input_gives_one_error_and_exit_code_2() {
+    let a = arena("robot-open");
+    assert_refused(
+        &["--arena", &a, "--duration", "5", "--probe", "3.0,0"],
+        "outside the field",
+    );
+    assert_refused(&["--arena", &a, "--duration", "-1"], "--duration");
+    assert_refused(
+        &["--arena", &a, "--duration", "5", "--probe", "x"],
+        "--probe",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let sensor = dir.path().join("sensor.toml");
+    std::fs::write(&sensor, "tau_rise_s = 0.0\n").unwrap();
+    assert_refused(
+        &[
+            "--arena",
+            &a,
+            "--duration",
+            "5",
+            "--sensor",
+            sensor.to_str().unwrap(),
+        ],
+        "tau_rise_s",
+    );
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(&a).unwrap() + "\n[plume]\ndiffusivity_m2ps = -1.0\n";
+    std::fs::write(&bad, text).unwrap();
+    assert_refused(
+        &["--arena", bad.to_str().unwrap(), "--duration", "5"],
+        "plume.diffusivity_m2ps",
+    );
+}
