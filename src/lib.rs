@@ -7,5 +7,7 @@ pub mod cli;
 pub mod controller;
 pub mod experiment;
 pub mod robot;
+pub mod plume;
+pub mod sensor;
 pub mod util;
 pub mod world;

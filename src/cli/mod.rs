@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod drive;
+pub mod plume;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -25,6 +26,8 @@ pub enum Command {
     Drive(drive::DriveArgs),
     /// Measure the robot as you would before real trials: PWM sweep and speed table.
     Calibrate(drive::CalibrateArgs),
+    /// Run the synthetic plume of an arena and map what a MiCS5524 would read.
+    Plume(plume::PlumeArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -32,5 +35,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Drive(args) => drive::run_drive(args),
         Command::Calibrate(args) => drive::run_calibrate(args),
+        Command::Plume(args) => plume::run(args),
     }
 }

@@ -120,6 +120,7 @@ pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
             phase_s: 0.0,
         },
         obstacles: vec![],
+        plume: Default::default(),
         success_radius_m: 0.25,
         time_limit_s: 300.0,
         steps: Steps {
