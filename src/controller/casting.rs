@@ -5,6 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{Controller, ControllerSetup, Motion, Observation};
 use crate::robot::BodyVelocity;
+use crate::sensor::EdgeDetector;
 
 /// Casting parameters at moth scale.
 #[derive(Debug, Clone, PartialEq)]
@@ -15,8 +16,10 @@ pub struct CastingParams {
     pub d_lost_m: f64,
     /// Walking speed at moth scale [ours: the surge speed, 26 mm/s].
     pub speed_mps: f64,
-    /// In the plume while a sample is at or above this voltage [ours].
-    pub threshold_v: f64,
+    /// In the plume when, during a tick, the sensor voltage rises at least this much above its
+    /// minimum over the last `hit_window_s` [ours].
+    pub hit_rise_v: f64,
+    pub hit_window_s: f64,
 }
 
 impl Default for CastingParams {
@@ -25,7 +28,8 @@ impl Default for CastingParams {
             beta_rad: std::f64::consts::FRAC_PI_4,
             d_lost_m: 0.012,
             speed_mps: 0.026,
-            threshold_v: 0.5,
+            hit_rise_v: 0.03,
+            hit_window_s: 0.5,
         }
     }
 }
@@ -46,6 +50,7 @@ pub struct Casting {
     params: CastingParams,
     setup: Option<ControllerSetup>,
     phase: Phase,
+    detector: EdgeDetector,
     /// +1: casting to the left of upwind, -1: to the right.
     side: f64,
     speed_mps: f64,
@@ -58,6 +63,7 @@ impl Casting {
             params,
             setup: None,
             phase: Phase::Search,
+            detector: EdgeDetector::new(0.03, 5),
             side: 1.0,
             speed_mps: 0.0,
             d_lost_m: 0.0,
@@ -88,6 +94,10 @@ impl Controller for Casting {
         self.setup = Some(setup.clone());
         self.phase = Phase::Search;
         self.side = 1.0;
+        let window = (self.params.hit_window_s / setup.sensor_period_s)
+            .round()
+            .max(1.0) as usize;
+        self.detector = EdgeDetector::new(self.params.hit_rise_v, window);
     }
     fn tick(&mut self, obs: &Observation<'_>) -> Motion {
         let period = self
@@ -95,7 +105,10 @@ impl Controller for Casting {
             .as_ref()
             .expect("reset before tick")
             .control_period_s;
-        let in_plume = obs.samples_v.iter().any(|&v| v >= self.params.threshold_v);
+        let mut in_plume = false;
+        for &v in obs.samples_v {
+            in_plume |= self.detector.push(v);
+        }
         self.phase = match (self.phase, in_plume) {
             (Phase::Search | Phase::Cross, true) => {
                 // Reacquired: cast to the other side of the plume.

@@ -92,32 +92,5 @@ pub trait Controller: Send {
     fn tick(&mut self, obs: &Observation<'_>) -> Motion;
 }
 
-/// Rising edges above `threshold_v` in a sample stream: counts crossings from below to at-or-above.
-#[derive(Debug, Clone, Copy)]
-pub struct HitDetector {
-    pub threshold_v: f64,
-    above: bool,
-}
-
-impl HitDetector {
-    pub fn new(threshold_v: f64) -> Self {
-        HitDetector {
-            threshold_v,
-            above: false,
-        }
-    }
-    /// Feeds one sample; true when it is a rising edge.
-    pub fn feed(&mut self, v: f64) -> bool {
-        let now = v >= self.threshold_v;
-        let edge = now && !self.above;
-        self.above = now;
-        edge
-    }
-    /// Whether the last sample was above the threshold.
-    pub fn is_above(&self) -> bool {
-        self.above
-    }
-}
-
 #[cfg(test)]
 mod tests;

@@ -6,8 +6,9 @@
 //! [`PMoth`] and the synthetic moth of the training pipeline.
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, ControllerSetup, HitDetector, Motion, Observation};
+use super::{Controller, ControllerSetup, Motion, Observation};
 use crate::robot::BodyVelocity;
+use crate::sensor::EdgeDetector;
 
 /// P-Moth's timing and speeds, at moth scale.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,8 +23,11 @@ pub struct PMothParams {
     pub turn_rate_radps: f64,
     /// Durations of the zigzag's pivot turns [lit: 1.2, 1.9, 2.1 s].
     pub zigzag_s: [f64; 3],
-    /// A hit is a rising edge above this voltage (robot) [ours].
-    pub hit_threshold_v: f64,
+    /// A hit is a rise of the sensor voltage by at least this much above its minimum over the
+    /// last `hit_window_s` (robot; a rising edge as the paper counts them) [ours].
+    pub hit_rise_v: f64,
+    /// Window of that minimum, s [ours].
+    pub hit_window_s: f64,
 }
 
 impl Default for PMothParams {
@@ -34,7 +38,8 @@ impl Default for PMothParams {
             surge_curve_radps: 0.3,
             turn_rate_radps: 1.0,
             zigzag_s: [1.2, 1.9, 2.1],
-            hit_threshold_v: 0.5,
+            hit_rise_v: 0.03,
+            hit_window_s: 0.5,
         }
     }
 }
@@ -153,14 +158,14 @@ impl PMothMachine {
 #[derive(Debug, Clone)]
 pub struct PMoth {
     machine: PMothMachine,
-    detector: HitDetector,
+    detector: EdgeDetector,
     speed_factor: f64,
     period_s: f64,
 }
 
 impl PMoth {
     pub fn new(params: PMothParams) -> Self {
-        let detector = HitDetector::new(params.hit_threshold_v);
+        let detector = EdgeDetector::new(params.hit_rise_v, 5);
         PMoth {
             machine: PMothMachine::new(params),
             detector,
@@ -182,7 +187,10 @@ impl Controller for PMoth {
     }
     fn reset(&mut self, setup: &ControllerSetup, _rng: ChaCha8Rng) {
         let params = self.machine.params.clone();
-        self.detector = HitDetector::new(params.hit_threshold_v);
+        let window = (params.hit_window_s / setup.sensor_period_s)
+            .round()
+            .max(1.0) as usize;
+        self.detector = EdgeDetector::new(params.hit_rise_v, window);
         self.machine = PMothMachine::new(params);
         self.speed_factor = setup.speed_factor();
         self.period_s = setup.control_period_s;
@@ -190,7 +198,7 @@ impl Controller for PMoth {
     fn tick(&mut self, obs: &Observation<'_>) -> Motion {
         let mut hit = false;
         for &v in obs.samples_v {
-            hit |= self.detector.feed(v);
+            hit |= self.detector.push(v);
         }
         if hit {
             self.machine.hit(None);

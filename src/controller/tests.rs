@@ -31,16 +31,6 @@ fn wind_to_body_for_a_robot_facing_upwind() {
 }
 
 #[test]
-fn hit_detector_counts_rising_edges() {
-    let mut d = HitDetector::new(0.5);
-    let hits: usize = [0.1, 0.6, 0.7, 0.4, 0.55, 0.2, 0.5]
-        .iter()
-        .filter(|v| d.feed(**v))
-        .count();
-    assert_eq!(hits, 3);
-}
-
-#[test]
 fn pmoth_machine_surges_zigzags_then_loops() {
     let mut m = PMothMachine::new(PMothParams::default());
     m.hit(Some(1.0));
@@ -82,7 +72,7 @@ fn pmoth_robot_surges_on_a_hit() {
         t_s: 0.8,
         samples_v: &[1.0, 1.0, 1.0, 1.0],
     });
-    // Still above the threshold: no new edge; 0.1 s of surge left in this period.
+    // A plateau is no new edge: 0.1 s of surge left in this period.
     assert!(
         (m.velocity.vx_mps - 0.26 / 4.0).abs() < 1e-9,
         "{:?}",
@@ -106,7 +96,7 @@ fn casting_goes_upwind_at_beta_in_the_plume() {
     );
     let m = c.tick(&Observation {
         t_s: 0.8,
-        samples_v: &[0.1, 0.9, 0.9, 0.9],
+        samples_v: &[0.1, 0.2, 0.2, 0.2],
     });
     assert_eq!(m.state, "upwind");
     let angle = m.velocity.vy_mps.atan2(m.velocity.vx_mps).abs();
@@ -117,7 +107,7 @@ fn casting_goes_upwind_at_beta_in_the_plume() {
         states.push(
             c.tick(&Observation {
                 t_s: 1.2 + 0.4 * k as f64,
-                samples_v: &[0.1; 4],
+                samples_v: &[0.2; 4],
             })
             .state,
         );

@@ -143,6 +143,10 @@ impl RobotParams {
                 Err(bad(field, format!("must be a positive number, got {v}")))
             }
         };
+        positive("displacement_scale", self.displacement_scale)?;
+        self.sensor
+            .validate()
+            .map_err(|(field, problem)| bad(&format!("sensor.{field}"), problem))?;
         let w = &self.wheels;
         if !(w.roller_angle_rad.is_finite() && w.roller_angle_rad > 0.0 && w.roller_angle_rad < 1.4)
         {

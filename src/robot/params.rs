@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::sensor::Mics5524Params;
+
 /// The robot TOML file. Unknown keys are refused (urdf-rs silently drops unknown URDF tags,
 /// which is why these parameters live here).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,9 +33,21 @@ pub struct RobotParams {
     pub mass_kg: Option<f64>,
     #[serde(default)]
     pub inertia_kgm2: Option<f64>,
+    /// Robot metres per moth metre: how the controllers scale the moth-scale displacements and
+    /// speeds they produce (a command-line `--scale` overrides it) [paper 6.1: "scaled according
+    /// to the real environment"; ours: 20].
+    #[serde(default = "default_scale")]
+    pub displacement_scale: f64,
     pub wheels: WheelParams,
     pub motor: MotorParams,
     pub calibration: CalibrationTable,
+    /// The robot's MiCS5524 breakout and ADC (MODELS.md section 5); every field defaults.
+    #[serde(default)]
+    pub sensor: Mics5524Params,
+}
+
+fn default_scale() -> f64 {
+    20.0
 }
 
 fn default_sensor_link() -> String {

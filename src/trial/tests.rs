@@ -1,0 +1,168 @@
+use std::path::Path;
+
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+use crate::controller::{Motion, PMoth};
+use crate::robot::BodyVelocity;
+
+fn arena(name: &str) -> Arena {
+    Arena::load(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("arenas/{name}.toml"))).unwrap()
+}
+
+fn robot() -> Robot {
+    Robot::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/mecanum.urdf")).unwrap()
+}
+
+/// Drives one fixed wind-frame direction: upwind (+1) or downwind (-1), at `speed`.
+struct Straight {
+    sign: f64,
+    speed: f64,
+    setup: Option<ControllerSetup>,
+}
+
+impl Controller for Straight {
+    fn name(&self) -> &str {
+        "straight"
+    }
+    fn reset(&mut self, setup: &ControllerSetup, _rng: ChaCha8Rng) {
+        self.setup = Some(setup.clone());
+    }
+    fn tick(&mut self, _obs: &Observation<'_>) -> Motion {
+        let a = self.setup.as_ref().unwrap().upwind_body_rad;
+        let v = self.sign * self.speed;
+        Motion::new(BodyVelocity::new(v * a.cos(), v * a.sin(), 0.0), "straight")
+    }
+}
+
+fn options() -> TrialOptions {
+    TrialOptions {
+        start_index: 0,
+        displacement_scale: 20.0,
+        record_trajectory: true,
+    }
+}
+
+const SEEDS: TrialSeeds = TrialSeeds {
+    environment: 11,
+    controller: 12,
+};
+
+#[test]
+fn straight_upwind_reaches_the_source() {
+    let a = arena("robot-open");
+    let mut c = Straight {
+        sign: 1.0,
+        speed: 0.2,
+        setup: None,
+    };
+    let r = run_trial(&a, &robot(), &mut c, SEEDS, &options()).unwrap();
+    assert_eq!(r.outcome, Outcome::Success);
+    // 1.25 m at 0.2 m/s, plus the motors' 80 ms lag and the first tick's wait.
+    let t = r.time_to_source_s.unwrap();
+    assert!((t - 1.25 / 0.2).abs() < 0.3, "{t}");
+    assert!(r.sinuosity > 0.8 && r.sinuosity < 0.9, "{}", r.sinuosity);
+    assert!(r.final_distance_m <= 0.25);
+    assert!(!r.trajectory.is_empty());
+}
+
+#[test]
+fn leaving_an_open_field_fails_at_that_moment() {
+    let a = arena("robot-open");
+    let mut c = Straight {
+        sign: -1.0,
+        speed: 0.2,
+        setup: None,
+    };
+    let r = run_trial(&a, &robot(), &mut c, SEEDS, &options()).unwrap();
+    assert_eq!(r.outcome, Outcome::LeftField);
+    assert!(
+        (r.end.x_m - a.field.x_max_m).abs() < 0.2 * a.steps.physics_s + 1e-9,
+        "{:?}",
+        r.end
+    );
+    assert!((r.end_time_s - 0.15 / 0.2).abs() < 0.2, "{}", r.end_time_s);
+}
+
+#[test]
+fn a_trial_never_runs_past_its_time_limit() {
+    let mut a = arena("robot-open");
+    a.time_limit_s = 7.0;
+    let mut c = Straight {
+        sign: 1.0,
+        speed: 0.0,
+        setup: None,
+    };
+    let r = run_trial(&a, &robot(), &mut c, SEEDS, &options()).unwrap();
+    assert_eq!(r.outcome, Outcome::Timeout);
+    assert!((r.end_time_s - 7.0).abs() < 1e-9, "{}", r.end_time_s);
+    let last = r.trajectory.last().unwrap();
+    assert!(last.t_s <= 7.0 + 1e-9);
+    assert_eq!(r.trajectory.len(), 70);
+}
+
+#[test]
+fn the_sensor_sees_the_plume_at_the_start() {
+    let a = arena("robot-open");
+    let mut c = Straight {
+        sign: 1.0,
+        speed: 0.0,
+        setup: None,
+    };
+    let mut a_short = a.clone();
+    a_short.time_limit_s = 20.0;
+    let r = run_trial(&a_short, &robot(), &mut c, SEEDS, &options()).unwrap();
+    let clean = robot().params.sensor.clean_air_volts();
+    let max = r.trajectory.iter().map(|t| t.volts).fold(0.0, f64::max);
+    assert!(max > clean + 0.03, "max {max} V, clean air {clean} V");
+}
+
+#[test]
+fn same_seeds_same_result_and_environment_is_shared() {
+    let a = arena("robot-obstacle");
+    let run = |seeds| {
+        let mut c = PMoth::default();
+        let mut a = a.clone();
+        a.time_limit_s = 30.0;
+        run_trial(&a, &robot(), &mut c, seeds, &options()).unwrap()
+    };
+    let one = run(SEEDS);
+    let two = run(SEEDS);
+    assert_eq!(one, two);
+    assert_eq!(one.trajectory, two.trajectory);
+    let other = run(TrialSeeds {
+        environment: 11,
+        controller: 99,
+    });
+    // P-Moth draws nothing from its stream: same environment, same trial.
+    assert_eq!(one.trajectory, other.trajectory);
+    let elsewhere = run(TrialSeeds {
+        environment: 12,
+        controller: 12,
+    });
+    assert_ne!(one.trajectory, elsewhere.trajectory);
+}
+
+#[test]
+fn bad_scale_and_start_are_refused() {
+    let a = arena("robot-open");
+    let mut c = PMoth::default();
+    for scale in [0.0, -1.0, f64::NAN] {
+        let o = TrialOptions {
+            displacement_scale: scale,
+            ..options()
+        };
+        assert!(matches!(
+            run_trial(&a, &robot(), &mut c, SEEDS, &o),
+            Err(TrialError::BadScale(_))
+        ));
+    }
+    let o = TrialOptions {
+        start_index: 3,
+        ..options()
+    };
+    assert!(matches!(
+        run_trial(&a, &robot(), &mut c, SEEDS, &o),
+        Err(TrialError::NoSuchStart { .. })
+    ));
+}
