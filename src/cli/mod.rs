@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 pub mod drive;
 pub mod plume;
+pub mod run;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -28,6 +29,8 @@ pub enum Command {
     Calibrate(drive::CalibrateArgs),
     /// Run the synthetic plume of an arena and map what a MiCS5524 would read.
     Plume(plume::PlumeArgs),
+    /// Run one closed-loop trial and write trial.json, trajectory.csv and trajectory.svg.
+    Run(run::RunArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -36,5 +39,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Drive(args) => drive::run_drive(args),
         Command::Calibrate(args) => drive::run_calibrate(args),
         Command::Plume(args) => plume::run(args),
+        Command::Run(args) => run::run(args),
     }
 }

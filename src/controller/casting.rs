@@ -36,8 +36,9 @@ impl Default for CastingParams {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
-    /// Never in the plume yet: sweep crosswind.
-    Search,
+    /// Never in the plume yet: sweep crosswind in legs that grow by d_lost each time, centred
+    /// on the start, until the first hit.
+    Search { leg: u32, along_m: f64 },
     /// In the plume, or lost for less than d_lost: upwind at side * beta.
     Upwind { since_lost_m: f64 },
     /// Lost for more than d_lost: crosswind toward -side.
@@ -62,7 +63,10 @@ impl Casting {
         Casting {
             params,
             setup: None,
-            phase: Phase::Search,
+            phase: Phase::Search {
+                leg: 0,
+                along_m: 0.0,
+            },
             detector: EdgeDetector::new(0.03, 5),
             side: 1.0,
             speed_mps: 0.0,
@@ -92,7 +96,10 @@ impl Controller for Casting {
         self.speed_mps = self.params.speed_mps * setup.speed_factor();
         self.d_lost_m = self.params.d_lost_m * setup.displacement_scale;
         self.setup = Some(setup.clone());
-        self.phase = Phase::Search;
+        self.phase = Phase::Search {
+            leg: 0,
+            along_m: 0.0,
+        };
         self.side = 1.0;
         let window = (self.params.hit_window_s / setup.sensor_period_s)
             .round()
@@ -110,7 +117,7 @@ impl Controller for Casting {
             in_plume |= self.detector.push(v);
         }
         self.phase = match (self.phase, in_plume) {
-            (Phase::Search | Phase::Cross, true) => {
+            (Phase::Search { .. } | Phase::Cross, true) => {
                 // Reacquired: cast to the other side of the plume.
                 self.side = -self.side;
                 Phase::Upwind { since_lost_m: 0.0 }
@@ -124,11 +131,27 @@ impl Controller for Casting {
                     Phase::Upwind { since_lost_m: d }
                 }
             }
-            (other, false) => other,
+            (Phase::Search { leg, along_m }, false) => {
+                // Leg k runs (k + 1) d_lost from where leg k - 1 ended, alternating sides.
+                let along = along_m + self.speed_mps * period;
+                if along >= (leg + 1) as f64 * self.d_lost_m {
+                    self.side = -self.side;
+                    Phase::Search {
+                        leg: leg + 1,
+                        along_m: 0.0,
+                    }
+                } else {
+                    Phase::Search {
+                        leg,
+                        along_m: along,
+                    }
+                }
+            }
+            (Phase::Cross, false) => Phase::Cross,
         };
         let half_pi = std::f64::consts::FRAC_PI_2;
         match self.phase {
-            Phase::Search => Motion::new(self.toward(self.side * half_pi), "search"),
+            Phase::Search { .. } => Motion::new(self.toward(self.side * half_pi), "search"),
             Phase::Upwind { .. } => {
                 Motion::new(self.toward(self.side * self.params.beta_rad), "upwind")
             }

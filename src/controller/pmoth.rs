@@ -47,7 +47,7 @@ impl Default for PMothParams {
 /// The phase P-Moth is in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PMothPhase {
-    /// Before the first hit: P-Moth waits, turning on the spot like the loop.
+    /// Before the first hit: P-Moth waits where it was placed (a silkworm moth at rest).
     Search,
     Surge {
         remaining_s: f64,
@@ -117,7 +117,8 @@ impl PMothMachine {
     pub fn advance(&mut self, dt_s: f64) -> (f64, f64) {
         let p = &self.params;
         let out = match self.phase {
-            PMothPhase::Search | PMothPhase::Loop => (0.0, self.turn_sign * p.turn_rate_radps),
+            PMothPhase::Search => (0.0, 0.0),
+            PMothPhase::Loop => (0.0, self.turn_sign * p.turn_rate_radps),
             PMothPhase::Surge { .. } => (p.surge_speed_mps, self.hit_side * p.surge_curve_radps),
             PMothPhase::Zigzag { .. } => (0.0, self.turn_sign * p.turn_rate_radps),
         };

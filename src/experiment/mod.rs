@@ -1,3 +1,189 @@
-//! Experiments built on the trial runner: batches, comparisons, sweeps and rehearsals
-//! (MODELS.md section 10).
+//! Experiments built on the trial runner: one configured experiment ([`Setup`]: arena, robot,
+//! controller, scale), its trials indexed 0, 1, 2, ... with seeds derived from (master seed,
+//! index) alone, and the statistics over them (MODELS.md section 10).
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::arena::Arena;
+use crate::controller::{Casting, Controller, PMoth, RandomWalk};
+use crate::robot::Robot;
+use crate::trial::{Outcome, TrialError, TrialOptions, TrialResult, TrialSeeds, run_trial};
+use crate::util::{InputFile, derive_seed};
+
 pub mod stats;
+
+/// The built-in controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    Pmoth,
+    Casting,
+    Random,
+}
+
+impl ControllerKind {
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Pmoth,
+        ControllerKind::Casting,
+        ControllerKind::Random,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ControllerKind::Pmoth => "pmoth",
+            ControllerKind::Casting => "casting",
+            ControllerKind::Random => "random",
+        }
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        ControllerKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown controller `{s}` (choose one of {})",
+                    ControllerKind::ALL.map(|k| k.as_str()).join(", ")
+                )
+            })
+    }
+}
+
+/// Why an experiment could not be set up.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SetupError {
+    #[error(transparent)]
+    Arena(#[from] crate::arena::ArenaError),
+    #[error(transparent)]
+    Robot(#[from] crate::robot::RobotError),
+    #[error("{}: cannot read: {cause}", path.display())]
+    Io {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
+    #[error("the displacement scale must be a positive number, got {0}")]
+    BadScale(f64),
+}
+
+/// The inputs of one experiment, as recorded beside its results.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Inputs {
+    pub arena: InputFile,
+    pub robot_urdf: InputFile,
+    pub robot_toml: InputFile,
+    pub controller: String,
+    /// Displacement scale as a decimal string (exact, comparable).
+    pub displacement_scale: String,
+}
+
+/// One configured experiment: everything a trial needs except its index.
+pub struct Setup {
+    pub arena: Arena,
+    pub robot: Robot,
+    pub controller: ControllerKind,
+    pub displacement_scale: f64,
+    pub inputs: Inputs,
+}
+
+fn hash(path: &Path) -> Result<InputFile, SetupError> {
+    InputFile::hash(path).map_err(|cause| SetupError::Io {
+        path: path.to_path_buf(),
+        cause,
+    })
+}
+
+impl Setup {
+    /// Loads the files and fixes the scale (the robot file's unless `scale` overrides it).
+    pub fn load(
+        arena_path: &Path,
+        robot_path: &Path,
+        controller: ControllerKind,
+        scale: Option<f64>,
+    ) -> Result<Setup, SetupError> {
+        let arena = Arena::load(arena_path)?;
+        let robot = Robot::load(robot_path)?;
+        let displacement_scale = scale.unwrap_or(robot.params.displacement_scale);
+        if !(displacement_scale.is_finite() && displacement_scale > 0.0) {
+            return Err(SetupError::BadScale(displacement_scale));
+        }
+        let inputs = Inputs {
+            arena: hash(arena_path)?,
+            robot_urdf: hash(&robot.urdf_path)?,
+            robot_toml: hash(&robot.params_path)?,
+            controller: controller.as_str().to_string(),
+            displacement_scale: format!("{displacement_scale}"),
+        };
+        Ok(Setup {
+            arena,
+            robot,
+            controller,
+            displacement_scale,
+            inputs,
+        })
+    }
+
+    /// A fresh controller for one trial.
+    pub fn make_controller(&self) -> Box<dyn Controller> {
+        match self.controller {
+            ControllerKind::Pmoth => Box::new(PMoth::default()),
+            ControllerKind::Casting => Box::new(Casting::default()),
+            ControllerKind::Random => Box::new(RandomWalk::default()),
+        }
+    }
+
+    /// Runs trial `index` of the experiment with master seed `master`.
+    pub fn run(&self, master: u64, index: u64, record: bool) -> Result<TrialRecord, TrialError> {
+        let seeds = trial_seeds(master, index);
+        let start_index = (index % self.arena.starts.len() as u64) as usize;
+        let options = TrialOptions {
+            start_index,
+            displacement_scale: self.displacement_scale,
+            record_trajectory: record,
+        };
+        let mut controller = self.make_controller();
+        let result = run_trial(
+            &self.arena,
+            &self.robot,
+            controller.as_mut(),
+            seeds,
+            &options,
+        )?;
+        Ok(TrialRecord {
+            index,
+            start_index,
+            seeds,
+            result,
+        })
+    }
+}
+
+/// Seeds of trial `index` under `master`: environment and controller streams derived from
+/// (master, index) alone.
+pub fn trial_seeds(master: u64, index: u64) -> TrialSeeds {
+    TrialSeeds {
+        environment: derive_seed(master, index, 0),
+        controller: derive_seed(master, index, 1),
+    }
+}
+
+/// One finished trial of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialRecord {
+    pub index: u64,
+    pub start_index: usize,
+    pub seeds: TrialSeeds,
+    #[serde(flatten)]
+    pub result: TrialResult,
+}
+
+impl TrialRecord {
+    pub fn is_success(&self) -> bool {
+        self.result.outcome == Outcome::Success
+    }
+}

@@ -1,1 +1,82 @@
-//! Small shared helpers: file reading with typed errors, hashing of inputs.
+//! Small shared helpers: content hashes of input files, seed derivation.
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+/// An input file and the SHA-256 of its bytes, as recorded beside every result.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputFile {
+    pub path: String,
+    pub sha256: String,
+}
+
+impl InputFile {
+    /// Reads and hashes `path`.
+    pub fn hash(path: &Path) -> std::io::Result<InputFile> {
+        let bytes = std::fs::read(path)?;
+        Ok(InputFile {
+            path: path.display().to_string(),
+            sha256: sha256_hex(&bytes),
+        })
+    }
+}
+
+/// Lower-case hex SHA-256 of bytes.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SplitMix64's finaliser: a bijective mix of 64 bits.
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A seed derived from (master, index, purpose) alone, never from a shared sequence, so any
+/// split of trials across threads, shards or machines gives the same seeds.
+pub fn derive_seed(master: u64, index: u64, purpose: u64) -> u64 {
+    mix64(mix64(mix64(master ^ 0x9e37_79b9_7f4a_7c15).wrapping_add(index)).wrapping_add(purpose))
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename,
+/// so a reader never sees half a file and an interrupted run leaves the old one intact.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sha256_of_abc() {
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+    }
+
+    #[test]
+    fn derived_seeds_differ_by_index_and_purpose() {
+        let a = derive_seed(1, 0, 0);
+        assert_ne!(a, derive_seed(1, 1, 0));
+        assert_ne!(a, derive_seed(1, 0, 1));
+        assert_ne!(a, derive_seed(2, 0, 0));
+        assert_eq!(a, derive_seed(1, 0, 0));
+    }
+}

@@ -1,0 +1,103 @@
+//! `cpt-arena run`: one closed-loop trial, written as `trial.json`, `trajectory.csv` and
+//! `trajectory.svg`.
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use serde::Serialize;
+
+use crate::experiment::{ControllerKind, Inputs, Setup, TrialRecord};
+use crate::util::write_atomic;
+
+use super::drive::DEFAULT_ROBOT;
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Arena file (TOML).
+    #[arg(long)]
+    pub arena: PathBuf,
+    /// Robot URDF (with its TOML beside it) or robot TOML.
+    #[arg(long, default_value = DEFAULT_ROBOT)]
+    pub robot: PathBuf,
+    /// Controller: pmoth, casting or random.
+    #[arg(long)]
+    pub controller: ControllerKind,
+    /// Displacement scale (robot metres per moth metre); default: the robot file's.
+    #[arg(long, allow_hyphen_values = true)]
+    pub scale: Option<f64>,
+    /// Master seed; the trial's seeds derive from (seed, trial 0), like trial 0 of a batch.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output directory (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `trial.json`.
+#[derive(Debug, Serialize)]
+struct TrialFile<'a> {
+    program: &'static str,
+    version: &'static str,
+    inputs: &'a Inputs,
+    master_seed: u64,
+    #[serde(flatten)]
+    record: &'a TrialRecord,
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let setup = Setup::load(&args.arena, &args.robot, args.controller, args.scale)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
+    let record = setup.run(args.seed, 0, true)?;
+    write_outputs(&args.out, &setup, args.seed, &record)?;
+    let r = &record.result;
+    eprintln!(
+        "{}: {} after {:.1} s, path {:.2} m, sinuosity {:.2}, final distance {:.3} m -> {}",
+        setup.inputs.controller,
+        r.outcome.as_str(),
+        r.end_time_s,
+        r.path_length_m,
+        r.sinuosity,
+        r.final_distance_m,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_outputs(
+    dir: &Path,
+    setup: &Setup,
+    master: u64,
+    record: &TrialRecord,
+) -> anyhow::Result<()> {
+    let file = TrialFile {
+        program: env!("CARGO_PKG_NAME"),
+        version: env!("CARGO_PKG_VERSION"),
+        inputs: &setup.inputs,
+        master_seed: master,
+        record,
+    };
+    let mut json = serde_json::to_string_pretty(&file)?;
+    json.push('\n');
+    let path = dir.join("trial.json");
+    write_atomic(&path, json.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["t_s", "x_m", "y_m", "heading_rad", "volts", "state"])?;
+    for row in &record.result.trajectory {
+        w.write_record([
+            format!("{:.3}", row.t_s),
+            format!("{:.6}", row.x_m),
+            format!("{:.6}", row.y_m),
+            format!("{:.6}", row.heading_rad),
+            format!("{:.6}", row.volts),
+            row.state.to_string(),
+        ])?;
+    }
+    let bytes = w.into_inner().context("cannot format trajectory.csv")?;
+    let path = dir.join("trajectory.csv");
+    write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
