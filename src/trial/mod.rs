@@ -224,7 +224,7 @@ pub fn run_trial(
 
     loop {
         // Sense: the plume and the sensor advance on the plume clock.
-        if step % plume_every == 0 {
+        if step.is_multiple_of(plume_every) {
             let (sx, sy) = world.sensor_position();
             let ppm = plume.concentration_ppm(sx, sy);
             if !ppm.is_finite() {
@@ -235,7 +235,7 @@ pub fn run_trial(
             sensor.step(plume_dt, ppm);
             plume.step(plume_dt);
         }
-        if step % sensor_every == 0 && step > 0 {
+        if step.is_multiple_of(sensor_every) && step > 0 {
             let v = sensor.sample(&mut noise_rng);
             if !v.is_finite() {
                 numerical_error = Some(fail(step, "sensor"));
@@ -256,7 +256,7 @@ pub fn run_trial(
             }
         }
         // Decide: the controller sees the samples since its last tick.
-        if step % control_every == 0 {
+        if step.is_multiple_of(control_every) {
             let motion = controller.tick(&Observation {
                 t_s: step as f64 * dt,
                 samples_v: &samples,
