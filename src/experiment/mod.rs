@@ -12,6 +12,7 @@ use crate::robot::Robot;
 use crate::trial::{Outcome, TrialError, TrialOptions, TrialResult, TrialSeeds, run_trial};
 use crate::util::{InputFile, derive_seed};
 
+pub mod batch;
 pub mod stats;
 
 /// The built-in controllers.
@@ -78,6 +79,9 @@ pub struct Inputs {
     pub robot_urdf: InputFile,
     pub robot_toml: InputFile,
     pub controller: String,
+    /// The GP model file (GP controller only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<InputFile>,
     /// Displacement scale as a decimal string (exact, comparable).
     pub displacement_scale: String,
 }
@@ -117,6 +121,7 @@ impl Setup {
             robot_urdf: hash(&robot.urdf_path)?,
             robot_toml: hash(&robot.params_path)?,
             controller: controller.as_str().to_string(),
+            model: None,
             displacement_scale: format!("{displacement_scale}"),
         };
         Ok(Setup {
