@@ -126,6 +126,12 @@ impl PlumeConfig {
         self.meander_gain * (self.meander_omega_radps / (4.0 * self.meander_damping)).sqrt()
     }
 
+    /// Radius (m) at which a filament's peak concentration falls to the removal floor.
+    pub fn removal_radius_m(&self) -> f64 {
+        (self.amount_ppm_m3 / ((2.0 * std::f64::consts::PI).powf(1.5) * self.removal_floor_ppm))
+            .cbrt()
+    }
+
     /// Age (s) at which a filament's peak concentration falls to the removal floor
     /// (infinite when filaments do not grow).
     pub fn max_age_s(&self) -> f64 {

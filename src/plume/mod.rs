@@ -10,7 +10,7 @@
 //!
 //! Where the time goes (robot-open, about 40 live filaments, see `benches/plume.rs`): the
 //! filament loop (one wind evaluation and one 64-bit random number per filament) dominates;
-//! the sensor query is cheap because filaments farther than 6 radii from the point are skipped
+//! the sensor query is cheap because filaments farther than 5 radii from the point are skipped
 //! on one multiply-compare.
 use rand::Rng;
 use rand::SeedableRng;
@@ -24,8 +24,8 @@ pub use wind::WindField;
 /// (2 pi)^(3/2): the normalisation of a 3-D Gaussian.
 const TWO_PI_POW_1_5: f64 = 15.749_609_945_722_419;
 /// Filaments farther than this many radii from a query point contribute less than
-/// exp(-18) = 1.5e-8 of their peak and are skipped.
-const CUTOFF_RADII: f64 = 6.0;
+/// exp(-12.5) = 3.7e-6 of their peak and are skipped.
+const CUTOFF_RADII: f64 = 5.0;
 
 /// Counters of what the plume has done since it was built.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -55,21 +55,23 @@ pub struct Plume {
     emission: Emission,
     source: (f64, f64),
     bounds: [f64; 4],
-    /// Which edges reflect (side walls of a walled field): x edges, y edges.
-    reflect_x: bool,
-    reflect_y: bool,
+    /// Edges x_min, x_max, y_min, y_max: true where a filament crossing it is mirrored back
+    /// (the side walls and the upwind screen of a walled field); elsewhere it leaves.
+    reflect: [bool; 4],
     release_rate_per_s: f64,
     release_acc: f64,
     amount: f64,
     r0_2: f64,
     growth: f64,
     diffusivity: f64,
-    max_age_s: f64,
+    /// Squared radius at which a filament's peak falls to the removal floor.
+    r2_max: f64,
     has_wake: bool,
     x: Vec<f64>,
     y: Vec<f64>,
     r2: Vec<f64>,
-    birth: Vec<f64>,
+    /// Scratch: 4 random bytes per filament, refilled every step.
+    noise: Vec<u8>,
     counts: PlumeCounts,
 }
 
@@ -95,20 +97,26 @@ impl Plume {
             emission: arena.emission.clone(),
             source: (arena.source.x_m, arena.source.y_m),
             bounds: [f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m],
-            reflect_x: walls && dx.abs() < 0.7,
-            reflect_y: walls && dy.abs() < 0.7,
+            // The outward normals of the edges are -x, +x, -y, +y: an edge is the outlet when the
+            // mean flow leaves through it (normal . downwind >= 0.7).
+            reflect: [
+                walls && -dx < 0.7,
+                walls && dx < 0.7,
+                walls && -dy < 0.7,
+                walls && dy < 0.7,
+            ],
             release_rate_per_s: cfg.release_rate_per_s,
             release_acc: 0.0,
             amount: cfg.amount_ppm_m3,
             r0_2: cfg.initial_radius_m * cfg.initial_radius_m,
             growth: cfg.growth_m2ps,
             diffusivity: cfg.diffusivity_m2ps,
-            max_age_s: cfg.max_age_s(),
+            r2_max: cfg.removal_radius_m().powi(2),
             has_wake: !arena.obstacles.is_empty() && cfg.wake_mixing > 0.0,
             x: Vec::with_capacity(capacity),
             y: Vec::with_capacity(capacity),
             r2: Vec::with_capacity(capacity),
-            birth: Vec::with_capacity(capacity),
+            noise: Vec::with_capacity(4 * capacity),
             counts: PlumeCounts::default(),
         }
     }
@@ -159,60 +167,129 @@ impl Plume {
                 self.x.push(self.source.0);
                 self.y.push(self.source.1);
                 self.r2.push(self.r0_2);
-                self.birth.push(self.time_s);
                 self.counts.released += 1;
             }
         }
 
         // Uniform increments with unit variance: the sum over many steps is Gaussian (central
         // limit), which is all the Wiener scaling needs, at a fraction of the cost of a normal
-        // deviate (Duenweg and Paul 1991). Two 32-bit halves of one u64 per filament.
-        const SCALE: f64 = 3.464_101_615_137_754_6 / 4_294_967_296.0; // sqrt(12) / 2^32
+        // deviate (Duenweg and Paul 1991). ChaCha8 fills 4 bytes per filament in bulk (its wide
+        // SIMD path): two 16-bit uniforms, whose 65536 levels leave the variance exact to 1e-9.
+        const SCALE: f64 = 3.464_101_615_137_754_6 / 65_536.0; // sqrt(12) / 2^16
+        const HALF: f64 = 32_767.5;
         let sigma = (2.0 * self.diffusivity * dt_s).sqrt();
         let grow = self.growth * dt_s;
+        let r2_max = self.r2_max;
         let [x0, x1, y0, y1] = self.bounds;
-        let t_end = self.time_s + dt_s;
-        let mut i = 0;
-        while i < self.x.len() {
-            let (px, py) = (self.x[i], self.y[i]);
-            let (u, v) = self.wind.velocity(px, py);
-            let bits = self.rng.next_u64();
-            let xi = ((bits & 0xffff_ffff) as f64 - 2_147_483_648.0) * SCALE;
-            let eta = ((bits >> 32) as f64 - 2_147_483_648.0) * SCALE;
-            let s = if self.has_wake {
-                (2.0 * (self.diffusivity + self.wind.wake_diffusivity_m2ps(px, py)) * dt_s).sqrt()
-            } else {
-                sigma
-            };
-            let mut nx = px + u * dt_s + s * xi;
-            let mut ny = py + v * dt_s + s * eta;
-            if self.reflect_y {
-                ny = reflect(ny, y0, y1);
-            }
-            if self.reflect_x {
-                nx = reflect(nx, x0, x1);
-            }
-            self.wind.project_out(&mut nx, &mut ny);
-            let outside = nx < x0 || nx > x1 || ny < y0 || ny > y1;
-            let faded = t_end - self.birth[i] > self.max_age_s;
-            if outside || faded {
-                if outside {
-                    self.counts.left += 1;
-                } else {
-                    self.counts.faded += 1;
-                }
-                self.x.swap_remove(i);
-                self.y.swap_remove(i);
-                self.r2.swap_remove(i);
-                self.birth.swap_remove(i);
-                continue;
-            }
-            self.x[i] = nx;
-            self.y[i] = ny;
-            self.r2[i] += grow;
-            i += 1;
+        let n = self.x.len();
+        if self.noise.len() < 4 * n {
+            // Only when the plume holds more filaments than ever before (capacity is reserved).
+            self.noise.resize(4 * n, 0);
         }
-        self.time_s = t_end;
+        let noise = &mut self.noise[..4 * n];
+        self.rng.fill_bytes(noise);
+        let noise = &*noise;
+        let (mut left, mut faded) = (0u64, 0u64);
+        if self.wind.is_free() {
+            // The common open-field case: a branch-free loop over flat arrays (the flow is
+            // bilinear, the random numbers are indexed, removal is flagged and done afterwards).
+            let [u0, v0, dx, dy, m0, mx, my, mxy] = self.wind.free_flow_coefficients();
+            let mut any_out = false;
+            for (((x, y), r2), bytes) in self
+                .x
+                .iter_mut()
+                .zip(self.y.iter_mut())
+                .zip(self.r2.iter_mut())
+                .zip(noise.chunks_exact(4))
+            {
+                let (px, py) = (*x, *y);
+                let m = m0 + mx * px + my * py + mxy * px * py;
+                let xi = (u16::from_le_bytes([bytes[0], bytes[1]]) as f64 - HALF) * SCALE;
+                let eta = (u16::from_le_bytes([bytes[2], bytes[3]]) as f64 - HALF) * SCALE;
+                let nx = px + (u0 - m * dy) * dt_s + sigma * xi;
+                let ny = py + (v0 + m * dx) * dt_s + sigma * eta;
+                *x = nx;
+                *y = ny;
+                *r2 += grow;
+                any_out |= (nx < x0) | (nx > x1) | (ny < y0) | (ny > y1) | (*r2 > r2_max);
+            }
+            if any_out {
+                for (x, (y, r2)) in self.x.iter_mut().zip(self.y.iter().zip(&self.r2)) {
+                    if *x < x0 || *x > x1 || *y < y0 || *y > y1 {
+                        left += 1;
+                        *x = f64::NAN;
+                    } else if *r2 > r2_max {
+                        faded += 1;
+                        *x = f64::NAN;
+                    }
+                }
+            }
+        } else {
+            let two_dt = 2.0 * dt_s;
+            let [rx0, rx1, ry0, ry1] = self.reflect;
+            let has_wake = self.has_wake;
+            let diffusivity = self.diffusivity;
+            let wind = &self.wind;
+            for (((x, y), r2), bytes) in self
+                .x
+                .iter_mut()
+                .zip(self.y.iter_mut())
+                .zip(self.r2.iter_mut())
+                .zip(noise.chunks_exact(4))
+            {
+                let (px, py) = (*x, *y);
+                let (u, v) = wind.velocity(px, py);
+                let xi = (u16::from_le_bytes([bytes[0], bytes[1]]) as f64 - HALF) * SCALE;
+                let eta = (u16::from_le_bytes([bytes[2], bytes[3]]) as f64 - HALF) * SCALE;
+                let s = if has_wake {
+                    let extra = wind.wake_diffusivity_m2ps(px, py);
+                    if extra > 0.0 {
+                        ((diffusivity + extra) * two_dt).sqrt()
+                    } else {
+                        sigma
+                    }
+                } else {
+                    sigma
+                };
+                let mut nx = px + u * dt_s + s * xi;
+                let mut ny = py + v * dt_s + s * eta;
+                if (rx0 && nx < x0) || (rx1 && nx > x1) {
+                    nx = reflect(nx, x0, x1);
+                }
+                if (ry0 && ny < y0) || (ry1 && ny > y1) {
+                    ny = reflect(ny, y0, y1);
+                }
+                wind.project_out(&mut nx, &mut ny);
+                *r2 += grow;
+                if nx < x0 || nx > x1 || ny < y0 || ny > y1 {
+                    left += 1;
+                    nx = f64::NAN;
+                } else if *r2 > r2_max {
+                    faded += 1;
+                    nx = f64::NAN;
+                }
+                *x = nx;
+                *y = ny;
+            }
+        }
+        if left + faded > 0 {
+            // Rare (about one step in ten): compact the arrays in order, no allocation.
+            let mut w = 0;
+            for r in 0..self.x.len() {
+                if !self.x[r].is_nan() {
+                    self.x[w] = self.x[r];
+                    self.y[w] = self.y[r];
+                    self.r2[w] = self.r2[r];
+                    w += 1;
+                }
+            }
+            self.x.truncate(w);
+            self.y.truncate(w);
+            self.r2.truncate(w);
+            self.counts.left += left;
+            self.counts.faded += faded;
+        }
+        self.time_s += dt_s;
         self.wind.step(dt_s, &mut self.rng);
     }
 
@@ -221,13 +298,13 @@ impl Plume {
     pub fn concentration_ppm(&self, x: f64, y: f64) -> f64 {
         let mut c = 0.0;
         let cut2 = CUTOFF_RADII * CUTOFF_RADII;
-        for i in 0..self.x.len() {
-            let ex = x - self.x[i];
-            let ey = y - self.y[i];
+        for ((px, py), r2) in self.x.iter().zip(&self.y).zip(&self.r2) {
+            let ex = x - px;
+            let ey = y - py;
             let d2 = ex * ex + ey * ey;
-            let r2 = self.r2[i];
             if d2 < cut2 * r2 {
-                c += (-0.5 * d2 / r2).exp() / (r2 * r2.sqrt());
+                let inv = 1.0 / r2;
+                c += exp_neg(-0.5 * d2 * inv) * inv * inv.sqrt();
             }
         }
         c * (self.amount / TWO_PI_POW_1_5)
@@ -240,6 +317,32 @@ impl Plume {
             *o = self.concentration_ppm(p.0, p.1);
         }
     }
+}
+
+/// e^x for -12.5 <= x <= 0 (the Gaussian within the cut-off), to a relative error below 1e-11:
+/// x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its degree-10 Taylor polynomial, times 2^k.
+/// About three times cheaper than the library exp, which has to handle every input.
+#[inline]
+pub(crate) fn exp_neg(x: f64) -> f64 {
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // Round to nearest by the 1.5 * 2^52 trick (f64::round is a library call on baseline x86-64).
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let k = (x * std::f64::consts::LOG2_E + MAGIC) - MAGIC;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 3_628_800.0;
+    p = p * r + 1.0 / 362_880.0;
+    p = p * r + 1.0 / 40_320.0;
+    p = p * r + 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    // 2^k for k in -19..=0 by building the exponent bits.
+    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
 /// Mirrors `v` back into [lo, hi] (one reflection suffices for steps much smaller than the field).
@@ -281,7 +384,36 @@ mod tests {
             }
         }
         let expect = p.amount / ((2.0 * std::f64::consts::PI).sqrt() * r2.sqrt());
-        assert!((sum / expect - 1.0).abs() < 1e-6, "{sum} vs {expect}");
+        // The 5-radius cut-off drops exp(-12.5) = 3.7e-6 of the plane integral.
+        assert!((sum / expect - 1.0).abs() < 1e-5, "{sum} vs {expect}");
+    }
+
+    #[test]
+    fn expanded_free_flow_matches_the_interpolated_meander() {
+        let a = arena("robot-open");
+        let mut p = Plume::from_seed(&a, 4);
+        for _ in 0..300 {
+            p.step(0.005);
+        }
+        let w = p.wind();
+        let [u0, v0, dx, dy, m0, mx, my, mxy] = w.free_flow_coefficients();
+        for (x, y) in [(-0.1, 0.6), (0.0, 0.0), (1.2, -0.3), (1.65, 0.675)] {
+            let m = m0 + mx * x + my * y + mxy * x * y;
+            assert!((m - w.meander_mps(x, y)).abs() < 1e-12);
+            let (u, v) = w.velocity(x, y);
+            assert!((u - (u0 - m * dy)).abs() < 1e-12 && (v - (v0 + m * dx)).abs() < 1e-12);
+        }
+        assert!(w.meander_mps(0.0, 0.0) != 0.0);
+    }
+
+    #[test]
+    fn fast_exp_matches_the_library() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=125_000 {
+            let x = -(i as f64) * 1e-4;
+            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+        }
+        assert!(worst < 1e-11, "worst relative error {worst:e}");
     }
 
     #[test]

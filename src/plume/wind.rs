@@ -19,6 +19,12 @@ pub(crate) struct FlowObstacle {
     /// Free-stream velocity at the centre (mean + meander), refreshed every step.
     pub vx_inf: f64,
     pub vy_inf: f64,
+    /// Wake, refreshed with the free stream: its direction, peak extra diffusivity and length.
+    pub wake_ux: f64,
+    pub wake_uy: f64,
+    pub wake_peak_m2ps: f64,
+    pub wake_length_m: f64,
+    pub wake_inv_length: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -79,6 +85,11 @@ impl WindField {
                     shape: Shape::Circle,
                     vx_inf: 0.0,
                     vy_inf: 0.0,
+                    wake_ux: 1.0,
+                    wake_uy: 0.0,
+                    wake_peak_m2ps: 0.0,
+                    wake_length_m: 0.0,
+                    wake_inv_length: 0.0,
                 },
                 Obstacle::Box {
                     x_m,
@@ -101,6 +112,11 @@ impl WindField {
                         },
                         vx_inf: 0.0,
                         vy_inf: 0.0,
+                        wake_ux: 1.0,
+                        wake_uy: 0.0,
+                        wake_peak_m2ps: 0.0,
+                        wake_length_m: 0.0,
+                        wake_inv_length: 0.0,
                     }
                 }
             })
@@ -182,8 +198,23 @@ impl WindField {
         for k in 0..self.obstacles.len() {
             let (cx, cy) = (self.obstacles[k].cx, self.obstacles[k].cy);
             let (u, v) = self.base_velocity(cx, cy);
-            self.obstacles[k].vx_inf = u;
-            self.obstacles[k].vy_inf = v;
+            let speed = u.hypot(v);
+            let mixing = self.wake_mixing;
+            let length = self.wake_length_diameters;
+            let o = &mut self.obstacles[k];
+            o.vx_inf = u;
+            o.vy_inf = v;
+            if speed > 0.0 {
+                o.wake_ux = u / speed;
+                o.wake_uy = v / speed;
+            }
+            o.wake_peak_m2ps = mixing * speed * o.a;
+            o.wake_length_m = length * 2.0 * o.a;
+            o.wake_inv_length = if o.wake_length_m > 0.0 {
+                1.0 / o.wake_length_m
+            } else {
+                0.0
+            };
         }
     }
 
@@ -198,6 +229,33 @@ impl WindField {
         let bottom = self.v[0] + s * (self.v[1] - self.v[0]);
         let top = self.v[2] + s * (self.v[3] - self.v[2]);
         bottom + t * (top - bottom)
+    }
+
+    /// True when the velocity is the mean flow plus the meander only (no obstacle, no wall).
+    pub(crate) fn is_free(&self) -> bool {
+        self.obstacles.is_empty() && self.wall_x.is_none() && self.wall_y.is_none()
+    }
+
+    /// The free flow as u = u0 - m dy, v = v0 + m dx with the meander
+    /// m = m0 + mx x + my y + mxy x y (the bilinear interpolation expanded; valid inside the
+    /// field): returns (u0, v0, dx, dy, m0, mx, my, mxy).
+    pub(crate) fn free_flow_coefficients(&self) -> [f64; 8] {
+        let (u0, v0) = (self.speed_mps * self.dx, self.speed_mps * self.dy);
+        if !self.meander_enabled() {
+            return [u0, v0, self.dx, self.dy, 0.0, 0.0, 0.0, 0.0];
+        }
+        // m = v0 + s (v1 - v0) + t (v2 - v0) + s t (v3 - v2 - v1 + v0), s = (x - x0) / w, ...
+        let [a, b, c, d] = self.v;
+        let (ks, kt) = (self.inv_w, self.inv_h);
+        let (sx, ty) = (b - a, c - a);
+        let st = d - c - b + a;
+        // s = ks x - ks x0, t = kt y - kt y0.
+        let (s0, t0) = (-ks * self.x0, -kt * self.y0);
+        let m0 = a + sx * s0 + ty * t0 + st * s0 * t0;
+        let mx = sx * ks + st * ks * t0;
+        let my = ty * kt + st * s0 * kt;
+        let mxy = st * ks * kt;
+        [u0, v0, self.dx, self.dy, m0, mx, my, mxy]
     }
 
     /// Mean flow plus meander, without obstacles or walls.
@@ -248,24 +306,20 @@ impl WindField {
     pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
         let mut d = 0.0;
         for o in &self.obstacles {
-            let speed = o.vx_inf.hypot(o.vy_inf);
-            if speed <= 0.0 {
-                continue;
-            }
-            let (ux, uy) = (o.vx_inf / speed, o.vy_inf / speed);
             let (ex, ey) = (x - o.cx, y - o.cy);
-            let along = ex * ux + ey * uy;
-            let length = self.wake_length_diameters * 2.0 * o.a;
-            if along <= 0.0 || along >= length {
+            let along = ex * o.wake_ux + ey * o.wake_uy;
+            let length = o.wake_length_m;
+            if along <= 0.0 || along >= length || o.wake_peak_m2ps <= 0.0 {
                 continue;
             }
-            let across = -ex * uy + ey * ux;
-            let b = o.a * (1.0 + 0.5 * along / length);
-            d += self.wake_mixing
-                * speed
-                * o.a
-                * (-(across * across) / (2.0 * b * b)).exp()
-                * (1.0 - along / length);
+            let across = -ex * o.wake_uy + ey * o.wake_ux;
+            let f = along * o.wake_inv_length;
+            let b = o.a * (1.0 + 0.5 * f);
+            let q = across * across / (b * b);
+            if q > 25.0 {
+                continue;
+            }
+            d += o.wake_peak_m2ps * super::exp_neg(-0.5 * q) * (1.0 - f);
         }
         d
     }

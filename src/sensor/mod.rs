@@ -133,6 +133,8 @@ pub struct Mics5524 {
     state: f64,
     /// ln(A): the target state is max(0, B ln C - ln A).
     ln_a: f64,
+    /// A^(1/B): below this concentration (4.2 ppm by default) Rs = R0.
+    saturation_ppm: f64,
     /// Cached step factors 1 - exp(-dt / tau) for the last dt.
     cached_dt: f64,
     alpha_rise: f64,
@@ -145,11 +147,13 @@ impl Mics5524 {
     /// [`Mics5524Params::validate`]); [`Mics5524::try_new`] does both.
     pub fn new(params: Mics5524Params) -> Mics5524 {
         let ln_a = params.curve_a.ln();
+        let saturation_ppm = params.curve_a.powf(1.0 / params.curve_b);
         let counts = (1u64 << params.adc_bits) as f64;
         Mics5524 {
             params,
             state: 0.0,
             ln_a,
+            saturation_ppm,
             cached_dt: f64::NAN,
             alpha_rise: 0.0,
             alpha_decay: 0.0,
@@ -176,7 +180,7 @@ impl Mics5524 {
             self.alpha_decay = -(-dt_s / self.params.tau_decay_s).exp_m1();
         }
         // Below ~4 ppm the curve saturates at Rs = R0: skip the logarithm.
-        let target = if ppm > 0.0 {
+        let target = if ppm > self.saturation_ppm {
             (self.params.curve_b * ppm.ln() - self.ln_a).max(0.0)
         } else {
             0.0
