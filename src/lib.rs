@@ -2,6 +2,8 @@
 //!
 //! Module map (data flows one way, top to bottom):
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
+//! - [`plume`]: the wind (fan, meander, flow round obstacles) and the odour filaments (ppm).
+//! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge counts.
 pub mod arena;
 pub mod cli;
 pub mod plume;

@@ -314,3 +314,32 @@ fn same_seed_same_plume() {
     assert_eq!(run(9), run(9));
     assert_ne!(run(9), run(10));
 }
+
+#[test]
+fn mean_plume_does_not_change_when_the_step_is_halved() {
+    // The lateral profile 1 m downwind: centre-line mean and spread, at dt and dt / 2.
+    let ys: Vec<f64> = (-8..=8).map(|k| k as f64 * 0.025).collect();
+    let pts: Vec<(f64, f64)> = ys.iter().map(|&y| (1.0, y)).collect();
+    let profile = |dt: f64| {
+        let mut a = arena("robot-open");
+        a.steps.physics_s = dt;
+        a.steps.plume_s = dt;
+        a.validate().unwrap();
+        let mut m = vec![0.0; pts.len()];
+        for seed in [1, 2, 3] {
+            for (s, v) in m.iter_mut().zip(mean_ppm(&a, seed, 40.0, &pts)) {
+                *s += v / 3.0;
+            }
+        }
+        let total: f64 = m.iter().sum();
+        let sd = (m.iter().zip(&ys).map(|(c, y)| c * y * y).sum::<f64>() / total).sqrt();
+        (total, sd)
+    };
+    let (c1, s1) = profile(0.005);
+    let (c2, s2) = profile(0.0025);
+    assert!(
+        (c2 / c1 - 1.0).abs() < 0.1,
+        "integrated profile {c1} vs {c2}"
+    );
+    assert!((s2 / s1 - 1.0).abs() < 0.1, "lateral spread {s1} vs {s2} m");
+}

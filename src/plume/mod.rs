@@ -8,10 +8,18 @@
 //! The plume is a pure function of (arena, seed). Filaments live in a structure of arrays whose
 //! capacity is reserved at construction, so a step does not allocate.
 //!
-//! Where the time goes (robot-open, about 40 live filaments, see `benches/plume.rs`): the
-//! filament loop (one wind evaluation and one 64-bit random number per filament) dominates;
-//! the sensor query is cheap because filaments farther than 5 radii from the point are skipped
-//! on one multiply-compare.
+//! Use: build with [`Plume::new`] (or [`Plume::from_seed`]) from a validated arena, call
+//! [`Plume::step`] once per plume step and [`Plume::concentration_ppm`] at each sensor.
+//!
+//! Where the time goes (`cargo bench --bench plume`, robot-open, about 39 live filaments,
+//! dt = 5 ms, CPU time per step on this 2-core machine): the filament step about 170 ns (a
+//! branch-free loop of about 3 ns per filament plus ChaCha8's bulk fill of 4 random bytes per
+//! filament and four normal deviates for the meander); one concentration query about 100 ns
+//! (the roughly 13 filaments within 5 radii of a point downwind each cost an exponential, a
+//! division and a square root; the others one multiply-compare); the sensor's step about 15 ns
+//! (a logarithm while it smells something). With obstacles the general loop evaluates the
+//! potential flow, the wake mixing and the projection per filament: about 25 ns per filament.
+
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
