@@ -92,7 +92,7 @@ fn released_amount_is_conserved_until_filaments_leave() {
         let h = 0.001;
         let (xs, ys) = (a.source.x_m - 0.3, a.source.y_m - 0.3);
         let mut sum = 0.0;
-        for i in 0..900 {
+        for i in 0..1200 {
             for j in 0..600 {
                 sum += p.concentration_ppm(xs + i as f64 * h, ys + j as f64 * h) * h * h;
             }

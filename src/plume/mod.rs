@@ -327,8 +327,9 @@ impl Plume {
     }
 }
 
-/// e^x for -12.5 <= x <= 0 (the Gaussian within the cut-off), to a relative error below 1e-11:
-/// x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its degree-10 Taylor polynomial, times 2^k.
+/// e^x for -12.5 <= x <= 0 (the Gaussian within the cut-off), to a relative error below 1e-8
+/// (far below the sensor's noise): x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its degree-7
+/// Taylor polynomial, times 2^k.
 /// About three times cheaper than the library exp, which has to handle every input.
 #[inline]
 pub(crate) fn exp_neg(x: f64) -> f64 {
@@ -338,10 +339,7 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     const MAGIC: f64 = 6_755_399_441_055_744.0;
     let k = (x * std::f64::consts::LOG2_E + MAGIC) - MAGIC;
     let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
+    let mut p = 1.0 / 5_040.0;
     p = p * r + 1.0 / 720.0;
     p = p * r + 1.0 / 120.0;
     p = p * r + 1.0 / 24.0;
@@ -421,7 +419,7 @@ mod tests {
             let x = -(i as f64) * 1e-4;
             worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
         }
-        assert!(worst < 1e-11, "worst relative error {worst:e}");
+        assert!(worst < 1e-8, "worst relative error {worst:e}");
     }
 
     #[test]

@@ -179,14 +179,19 @@ impl WindField {
     }
 
     /// Advances the corner meander by `dt_s` with Euler-Maruyama (the white noise scaled by
-    /// sqrt(dt), velocity updated with the new rate: semi-implicit, stable for w dt < 2).
+    /// sqrt(dt), velocity updated with the new rate: semi-implicit, stable for w dt < 2). The
+    /// increments are unit-variance uniforms (four 16-bit quarters of one u64): the filter sums
+    /// hundreds of them per correlation time, so the forcing is Gaussian where it matters
+    /// (Duenweg and Paul 1991), at the cost of one random word a step.
     pub fn step<R: Rng + ?Sized>(&mut self, dt_s: f64, rng: &mut R) {
         if self.meander_enabled() {
+            const SCALE: f64 = 3.464_101_615_137_754_6 / 65_536.0; // sqrt(12) / 2^16
             let w2 = self.omega * self.omega;
             let kick = self.gain * w2 * dt_s.sqrt();
             let damp = 2.0 * self.zeta * self.omega;
+            let bits = rng.next_u64();
             for i in 0..4 {
-                let xi: f64 = StandardNormal.sample(rng);
+                let xi = (((bits >> (16 * i)) & 0xffff) as f64 - 32_767.5) * SCALE;
                 self.vdot[i] += (-damp * self.vdot[i] - w2 * self.v[i]) * dt_s + kick * xi;
                 self.v[i] += self.vdot[i] * dt_s;
             }
