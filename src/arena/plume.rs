@@ -30,8 +30,10 @@ pub struct PlumeConfig {
     pub growth_m2ps: f64,
     /// A filament is removed once its peak concentration falls below this, ppm. [ours: 0.05]
     pub removal_floor_ppm: f64,
-    /// Extra mixing in an obstacle's wake: the added diffusivity at the wake's centre, as a
-    /// fraction of (free-stream speed x obstacle radius). [ours: 0.2]
+    /// Extra mixing in an obstacle's wake: the added diffusivity on the wake's centre line just
+    /// behind the obstacle, as a fraction of (free-stream speed x obstacle radius a); Gaussian
+    /// across the wake (standard deviation 1.25 a), falling linearly to zero at its end.
+    /// [ours: 0.2]
     pub wake_mixing: f64,
     /// Length of an obstacle's wake, in obstacle diameters. [ours: 6]
     pub wake_length_diameters: f64,

@@ -12,13 +12,14 @@
 //! [`Plume::step`] once per plume step and [`Plume::concentration_ppm`] at each sensor.
 //!
 //! Where the time goes (`cargo bench --bench plume`, robot-open, about 39 live filaments,
-//! dt = 5 ms, CPU time per step on this 2-core machine): the filament step about 170 ns (a
-//! branch-free loop of about 3 ns per filament plus ChaCha8's bulk fill of 4 random bytes per
-//! filament and four normal deviates for the meander); one concentration query about 100 ns
-//! (the roughly 13 filaments within 5 radii of a point downwind each cost an exponential, a
-//! division and a square root; the others one multiply-compare); the sensor's step about 15 ns
-//! (a logarithm while it smells something). With obstacles the general loop evaluates the
-//! potential flow, the wake mixing and the projection per filament: about 25 ns per filament.
+//! dt = 5 ms, CPU time per step on this 2-core machine): the filament step about 150 ns (a
+//! branch-free loop of about 3 ns per filament, ChaCha8's bulk fill of 4 random bytes per
+//! filament, one random word for the meander); one concentration query about 100 ns (the
+//! roughly 13 filaments within 5 radii of a point downwind each cost a polynomial exponential;
+//! the others one multiply-compare); the sensor's step about 10 ns (a logarithm while it smells
+//! something). With obstacles or walls, the wind is first evaluated for all filaments one
+//! obstacle at a time ([`WindField`]'s batch: potential flow, wake mixing), then each filament
+//! moves, reflects and is projected out: about 16 ns per filament with one cylinder.
 
 use rand::Rng;
 use rand::SeedableRng;
@@ -74,12 +75,15 @@ pub struct Plume {
     diffusivity: f64,
     /// Squared radius at which a filament's peak falls to the removal floor.
     r2_max: f64,
-    has_wake: bool,
     x: Vec<f64>,
     y: Vec<f64>,
     r2: Vec<f64>,
     /// Scratch: 4 random bytes per filament, refilled every step.
     noise: Vec<u8>,
+    /// Scratch of the general (obstacles or walls) step: wind and wake diffusivity per filament.
+    vel_u: Vec<f64>,
+    vel_v: Vec<f64>,
+    wake: Vec<f64>,
     counts: PlumeCounts,
 }
 
@@ -120,11 +124,13 @@ impl Plume {
             growth: cfg.growth_m2ps,
             diffusivity: cfg.diffusivity_m2ps,
             r2_max: cfg.removal_radius_m().powi(2),
-            has_wake: !arena.obstacles.is_empty() && cfg.wake_mixing > 0.0,
             x: Vec::with_capacity(capacity),
             y: Vec::with_capacity(capacity),
             r2: Vec::with_capacity(capacity),
             noise: Vec::with_capacity(4 * capacity),
+            vel_u: Vec::with_capacity(capacity),
+            vel_v: Vec::with_capacity(capacity),
+            wake: Vec::with_capacity(capacity),
             counts: PlumeCounts::default(),
         }
     }
@@ -235,27 +241,32 @@ impl Plume {
         } else {
             let two_dt = 2.0 * dt_s;
             let [rx0, rx1, ry0, ry1] = self.reflect;
-            let has_wake = self.has_wake;
             let diffusivity = self.diffusivity;
+            self.vel_u.resize(n, 0.0);
+            self.vel_v.resize(n, 0.0);
+            self.wake.resize(n, 0.0);
+            self.wind.batch(
+                &self.x,
+                &self.y,
+                &mut self.vel_u,
+                &mut self.vel_v,
+                &mut self.wake,
+            );
             let wind = &self.wind;
-            for (((x, y), r2), bytes) in self
+            for (((((x, y), r2), bytes), (u, v)), extra) in self
                 .x
                 .iter_mut()
                 .zip(self.y.iter_mut())
                 .zip(self.r2.iter_mut())
                 .zip(noise.chunks_exact(4))
+                .zip(self.vel_u.iter().zip(&self.vel_v))
+                .zip(&self.wake)
             {
                 let (px, py) = (*x, *y);
-                let (u, v) = wind.velocity(px, py);
                 let xi = (u16::from_le_bytes([bytes[0], bytes[1]]) as f64 - HALF) * SCALE;
                 let eta = (u16::from_le_bytes([bytes[2], bytes[3]]) as f64 - HALF) * SCALE;
-                let s = if has_wake {
-                    let extra = wind.wake_diffusivity_m2ps(px, py);
-                    if extra > 0.0 {
-                        ((diffusivity + extra) * two_dt).sqrt()
-                    } else {
-                        sigma
-                    }
+                let s = if *extra > 0.0 {
+                    ((diffusivity + extra) * two_dt).sqrt()
                 } else {
                     sigma
                 };
@@ -420,6 +431,36 @@ mod tests {
             worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
         }
         assert!(worst < 1e-8, "worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn batch_wind_matches_the_pointwise_wind() {
+        let mut a = arena("tunnel-obstacle");
+        a.obstacles.push(crate::arena::Obstacle::Box {
+            x_m: 0.4,
+            y_m: 0.03,
+            size_x_m: 0.03,
+            size_y_m: 0.05,
+            angle_rad: 0.3,
+        });
+        let mut p = Plume::from_seed(&a, 8);
+        // t = 1.65 s: the second pulse is 0.3-0.45 m downwind, in the cylinder's wake.
+        for _ in 0..330 {
+            p.step(0.005);
+        }
+        let n = p.live_filaments();
+        assert!(n > 10);
+        let (mut u, mut v, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        p.wind().batch(&p.x, &p.y, &mut u, &mut v, &mut e);
+        let mut in_wake = 0;
+        for i in 0..n {
+            let (pu, pv) = p.wind().velocity(p.x[i], p.y[i]);
+            let pe = p.wind().wake_diffusivity_m2ps(p.x[i], p.y[i]);
+            assert!((pu - u[i]).abs() < 1e-12 && (pv - v[i]).abs() < 1e-12);
+            assert!((pe - e[i]).abs() < 1e-15);
+            in_wake += (pe > 0.0) as usize;
+        }
+        assert!(in_wake > 0);
     }
 
     #[test]

@@ -25,6 +25,8 @@ pub(crate) struct FlowObstacle {
     pub wake_peak_m2ps: f64,
     pub wake_length_m: f64,
     pub wake_inv_length: f64,
+    /// 1 / (1.25 a)^2: the wake's Gaussian width across.
+    pub wake_inv_b2: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -37,6 +39,30 @@ pub(crate) enum Shape {
         cos: f64,
         sin: f64,
     },
+}
+
+/// What one obstacle adds at (x, y): the potential-flow velocity (du, dv) and the wake's extra
+/// diffusivity. Branch-free, so that [`WindField::batch`] runs it over many points cheaply.
+#[inline(always)]
+fn obstacle_effect(o: &FlowObstacle, x: f64, y: f64) -> (f64, f64, f64) {
+    // Potential flow around a circle of radius a in the free stream V:
+    // u + i v = -a^2 conj(V) / conj(z)^2, z = (x - cx) + i (y - cy).
+    let ex = x - o.cx;
+    let ey = y - o.cy;
+    let r2 = (ex * ex + ey * ey).max(o.a2);
+    let k = o.a2 / (r2 * r2);
+    let c = ex * ex - ey * ey;
+    let s = 2.0 * ex * ey;
+    let du = -k * (o.vx_inf * c + o.vy_inf * s);
+    let dv = -k * (o.vx_inf * s - o.vy_inf * c);
+    // Wake: behind the obstacle along its free stream, for wake_length_m.
+    let along = ex * o.wake_ux + ey * o.wake_uy;
+    let across = -ex * o.wake_uy + ey * o.wake_ux;
+    let f = along * o.wake_inv_length;
+    let q = across * across * o.wake_inv_b2;
+    let w = o.wake_peak_m2ps * super::exp_neg(-0.5 * q.min(25.0)) * (1.0 - f);
+    let inside = f > 0.0 && f < 1.0 && q < 25.0;
+    (du, dv, if inside { w } else { 0.0 })
 }
 
 /// The wind field of one arena. Plain data; [`WindField::step`] advances the meander.
@@ -90,6 +116,7 @@ impl WindField {
                     wake_peak_m2ps: 0.0,
                     wake_length_m: 0.0,
                     wake_inv_length: 0.0,
+                    wake_inv_b2: 1.0 / (1.5625 * radius_m * radius_m),
                 },
                 Obstacle::Box {
                     x_m,
@@ -117,6 +144,7 @@ impl WindField {
                         wake_peak_m2ps: 0.0,
                         wake_length_m: 0.0,
                         wake_inv_length: 0.0,
+                        wake_inv_b2: 1.0 / (1.5625 * a * a),
                     }
                 }
             })
@@ -278,55 +306,82 @@ impl WindField {
     pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
         let (mut u, mut v) = self.base_velocity(x, y);
         for o in &self.obstacles {
-            // Potential flow around a circle of radius a in the free stream V:
-            // u + i v = -a^2 conj(V) / conj(z)^2, z = (x - cx) + i (y - cy).
-            let ex = x - o.cx;
-            let ey = y - o.cy;
-            let r2 = (ex * ex + ey * ey).max(o.a2);
-            let k = o.a2 / (r2 * r2);
-            let c = ex * ex - ey * ey;
-            let s = 2.0 * ex * ey;
-            u -= k * (o.vx_inf * c + o.vy_inf * s);
-            v -= k * (o.vx_inf * s - o.vy_inf * c);
+            let (du, dv, _) = obstacle_effect(o, x, y);
+            u += du;
+            v += dv;
         }
+        self.wall_damped(x, y, u, v)
+    }
+
+    /// The extra diffusivity of obstacle wakes at (x, y), m^2/s: wake_mixing |V| a on the
+    /// wake's centre line just behind the obstacle, Gaussian across (standard deviation 1.25 a),
+    /// falling linearly to zero at the wake's end.
+    #[inline]
+    pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
+        self.obstacles
+            .iter()
+            .map(|o| obstacle_effect(o, x, y).2)
+            .sum()
+    }
+
+    /// Velocity and wake diffusivity at many points inside the field at once (the same values
+    /// as [`WindField::velocity`] and [`WindField::wake_diffusivity_m2ps`]). Loops run over the
+    /// points for one obstacle at a time: short bodies without branches, which the processor
+    /// overlaps (or the compiler vectorises) instead of waiting on each division.
+    pub(crate) fn batch(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        u: &mut [f64],
+        v: &mut [f64],
+        extra: &mut [f64],
+    ) {
+        let [u0, v0, dx, dy, m0, mx, my, mxy] = self.free_flow_coefficients();
+        for ((((x, y), u), v), e) in xs
+            .iter()
+            .zip(ys)
+            .zip(u.iter_mut())
+            .zip(v.iter_mut())
+            .zip(extra.iter_mut())
+        {
+            let m = m0 + mx * x + my * y + mxy * x * y;
+            *u = u0 - m * dy;
+            *v = v0 + m * dx;
+            *e = 0.0;
+        }
+        for o in &self.obstacles {
+            for ((((x, y), u), v), e) in xs
+                .iter()
+                .zip(ys)
+                .zip(u.iter_mut())
+                .zip(v.iter_mut())
+                .zip(extra.iter_mut())
+            {
+                let (du, dv, de) = obstacle_effect(o, *x, *y);
+                *u += du;
+                *v += dv;
+                *e += de;
+            }
+        }
+        if self.wall_x.is_some() || self.wall_y.is_some() {
+            for (((x, y), u), v) in xs.iter().zip(ys).zip(u.iter_mut()).zip(v.iter_mut()) {
+                (*u, *v) = self.wall_damped(*x, *y, *u, *v);
+            }
+        }
+    }
+
+    /// Side walls: the wall-normal component falls linearly to zero across the wall layer.
+    #[inline]
+    fn wall_damped(&self, x: f64, y: f64, mut u: f64, mut v: f64) -> (f64, f64) {
         if let Some(layer) = self.wall_y {
             let d = (y - self.y0).min(self.y1 - y).max(0.0);
-            if d < layer {
-                v *= d / layer;
-            }
+            v *= (d / layer).min(1.0);
         }
         if let Some(layer) = self.wall_x {
             let d = (x - self.x0).min(self.x1 - x).max(0.0);
-            if d < layer {
-                u *= d / layer;
-            }
+            u *= (d / layer).min(1.0);
         }
         (u, v)
-    }
-
-    /// The extra diffusivity of obstacle wakes at (x, y), m^2/s: wake_mixing |V| a at the wake's
-    /// centre line just behind the obstacle, Gaussian across (width growing downstream), falling
-    /// linearly to zero at the wake's end.
-    #[inline]
-    pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
-        let mut d = 0.0;
-        for o in &self.obstacles {
-            let (ex, ey) = (x - o.cx, y - o.cy);
-            let along = ex * o.wake_ux + ey * o.wake_uy;
-            let length = o.wake_length_m;
-            if along <= 0.0 || along >= length || o.wake_peak_m2ps <= 0.0 {
-                continue;
-            }
-            let across = -ex * o.wake_uy + ey * o.wake_ux;
-            let f = along * o.wake_inv_length;
-            let b = o.a * (1.0 + 0.5 * f);
-            let q = across * across / (b * b);
-            if q > 25.0 {
-                continue;
-            }
-            d += o.wake_peak_m2ps * super::exp_neg(-0.5 * q) * (1.0 - f);
-        }
-        d
     }
 
     /// Moves (x, y) out of every obstacle it lies in, onto the nearest surface point.
