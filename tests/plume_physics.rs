@@ -343,3 +343,36 @@ fn mean_plume_does_not_change_when_the_step_is_halved() {
     );
     assert!((s2 / s1 - 1.0).abs() < 0.1, "lateral spread {s1} vs {s2} m");
 }
+
+#[test]
+fn the_plume_turns_with_the_fan() {
+    // Nothing assumes a fan along +x: rotate an arena by 90 and 180 degrees about the source and
+    // the mean map turns with it (open field with a cylinder; walled tunnel, whose side walls
+    // and outlet are found from the fan direction).
+    for (name, pts) in [
+        ("robot-obstacle", [(0.5, 0.0), (0.95, 0.0), (1.3, 0.1)]),
+        ("tunnel-open", [(0.1, 0.0), (0.3, 0.02), (0.45, -0.03)]),
+    ] {
+        let a = arena(name);
+        let base = mean_ppm(&a, 4, 40.0, &pts);
+        for angle in [std::f64::consts::FRAC_PI_2, std::f64::consts::PI] {
+            let r = a.rotated_about_source(angle);
+            r.validate().unwrap();
+            let (s, c) = angle.sin_cos();
+            let turned: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|&(x, y)| (c * x - s * y, s * x + c * y))
+                .collect();
+            let m = mean_ppm(&r, 4, 40.0, &turned);
+            for k in 0..pts.len() {
+                assert!(
+                    (m[k] / base[k] - 1.0).abs() < 0.2,
+                    "{name} rotated by {angle}: {:.2} ppm against {:.2} at {:?}",
+                    m[k],
+                    base[k],
+                    pts[k]
+                );
+            }
+        }
+    }
+}
