@@ -52,7 +52,11 @@ impl Obstacle {
     /// Signed distance from (x, y) to the obstacle's surface: negative inside.
     pub fn signed_distance(&self, x: f64, y: f64) -> f64 {
         match *self {
-            Obstacle::Circle { x_m, y_m, radius_m } => (x - x_m).hypot(y - y_m) - radius_m,
+            Obstacle::Circle {
+                x_m,
+                y_m,
+                radius_m,
+            } => (x - x_m).hypot(y - y_m) - radius_m,
             Obstacle::Box {
                 x_m,
                 y_m,
@@ -86,7 +90,11 @@ impl Obstacle {
             (clean(ox + c * dx - s * dy), clean(oy + s * dx + c * dy))
         };
         match *self {
-            Obstacle::Circle { x_m, y_m, radius_m } => {
+            Obstacle::Circle {
+                x_m,
+                y_m,
+                radius_m,
+            } => {
                 let (x, y) = rot(x_m, y_m);
                 Obstacle::Circle {
                     x_m: x,
@@ -128,7 +136,11 @@ impl Obstacle {
             Ok(())
         };
         match *self {
-            Obstacle::Circle { x_m, y_m, radius_m } => {
+            Obstacle::Circle {
+                x_m,
+                y_m,
+                radius_m,
+            } => {
                 check("x_m", x_m, false)?;
                 check("y_m", y_m, false)?;
                 check("radius_m", radius_m, true)

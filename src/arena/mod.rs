@@ -397,10 +397,7 @@ impl Arena {
         if self.time_limit_s > 86_400.0 {
             return Err(bad(
                 "time_limit_s",
-                format!(
-                    "{} s is more than a day of simulated time",
-                    self.time_limit_s
-                ),
+                format!("{} s is more than a day of simulated time", self.time_limit_s),
             ));
         }
 

@@ -32,9 +32,7 @@ fn shipped_arenas_load() {
     let robot = Arena::load(arena_path("robot-open")).unwrap();
     assert!((robot.field.width_m() - 1.80).abs() < 1e-12);
     assert!((robot.field.height_m() - 1.35).abs() < 1e-12);
-    assert!(
-        (robot.distance_to_source(robot.starts[0].x_m, robot.starts[0].y_m) - 1.5).abs() < 1e-12
-    );
+    assert!((robot.distance_to_source(robot.starts[0].x_m, robot.starts[0].y_m) - 1.5).abs() < 1e-12);
     let tunnel = Arena::load(arena_path("tunnel-obstacle")).unwrap();
     assert_eq!(tunnel.field.boundary, Boundary::Walls);
     assert_eq!(tunnel.starts.len(), 3);
@@ -80,10 +78,7 @@ fn missing_field_is_named() {
 fn nan_is_refused() {
     let text = robot_open_text().replace("speed_mps = 0.85", "speed_mps = nan");
     let msg = error_of(&text);
-    assert!(
-        msg.contains("wind.speed_mps") && msg.contains("finite"),
-        "{msg}"
-    );
+    assert!(msg.contains("wind.speed_mps") && msg.contains("finite"), "{msg}");
 }
 
 #[test]
@@ -100,10 +95,7 @@ fn start_inside_obstacle_is_refused() {
         robot_open_text()
     );
     let msg = error_of(&text);
-    assert!(
-        msg.contains("start[0]") && msg.contains("obstacle[0]"),
-        "{msg}"
-    );
+    assert!(msg.contains("start[0]") && msg.contains("obstacle[0]"), "{msg}");
 }
 
 #[test]
@@ -120,10 +112,7 @@ fn negative_obstacle_radius_is_refused() {
 fn step_not_a_multiple_is_refused() {
     let text = robot_open_text().replace("sensor_s = 0.1 ", "sensor_s = 0.1033 ");
     let msg = error_of(&text);
-    assert!(
-        msg.contains("steps.sensor_s") && msg.contains("multiple"),
-        "{msg}"
-    );
+    assert!(msg.contains("steps.sensor_s") && msg.contains("multiple"), "{msg}");
 }
 
 #[test]

@@ -9,11 +9,7 @@ use clap::{Parser, Subcommand};
 pub mod plume;
 
 #[derive(Debug, Parser)]
-#[command(
-    name = "cpt-arena",
-    version,
-    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller"
-)]
+#[command(name = "cpt-arena", version, about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
