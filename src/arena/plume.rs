@@ -30,8 +30,10 @@ pub struct PlumeConfig {
     pub growth_m2ps: f64,
     /// A filament is removed once its peak concentration falls below this, ppm. [ours: 0.05]
     pub removal_floor_ppm: f64,
-    /// Extra mixing in an obstacle's wake: the added diffusivity at the wake's centre, as a
-    /// fraction of (free-stream speed x obstacle radius). [ours: 0.2]
+    /// Extra mixing in an obstacle's wake: the added diffusivity on the wake's centre line just
+    /// behind the obstacle, as a fraction of (free-stream speed x obstacle radius a); Gaussian
+    /// across the wake (standard deviation 1.25 a), falling linearly to zero at its end.
+    /// [ours: 0.2]
     pub wake_mixing: f64,
     /// Length of an obstacle's wake, in obstacle diameters. [ours: 6]
     pub wake_length_diameters: f64,
@@ -124,6 +126,12 @@ impl PlumeConfig {
     /// The meander's stationary lateral-velocity standard deviation, m/s.
     pub fn meander_std_mps(&self) -> f64 {
         self.meander_gain * (self.meander_omega_radps / (4.0 * self.meander_damping)).sqrt()
+    }
+
+    /// Radius (m) at which a filament's peak concentration falls to the removal floor.
+    pub fn removal_radius_m(&self) -> f64 {
+        (self.amount_ppm_m3 / ((2.0 * std::f64::consts::PI).powf(1.5) * self.removal_floor_ppm))
+            .cbrt()
     }
 
     /// Age (s) at which a filament's peak concentration falls to the removal floor

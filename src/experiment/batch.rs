@@ -192,7 +192,11 @@ impl Summary {
             },
             rate_ci95: [lo, hi],
             outcomes,
-            time_to_source_s: quartiles(&times).map(|[q1, median, q3]| Quartiles { q1, median, q3 }),
+            time_to_source_s: quartiles(&times).map(|[q1, median, q3]| Quartiles {
+                q1,
+                median,
+                q3,
+            }),
             sinuosity_mean: ms.map(|m| m.0),
             sinuosity_sd: ms.map(|m| m.1),
             experiment: experiment.clone(),
@@ -205,7 +209,10 @@ impl Summary {
 #[non_exhaustive]
 pub enum BatchError {
     #[error("{}: {cause}", path.display())]
-    Io { path: PathBuf, cause: std::io::Error },
+    Io {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
     #[error(
         "{}: holds the results of another experiment ({difference}); choose a new --out directory or delete it",
         dir.display()
@@ -227,7 +234,9 @@ pub enum BatchError {
         index: u64,
         cause: crate::trial::TrialError,
     },
-    #[error("interrupted after {done} of {total} trials; run the same command with --resume to finish")]
+    #[error(
+        "interrupted after {done} of {total} trials; run the same command with --resume to finish"
+    )]
     Interrupted { done: u64, total: u64 },
 }
 
@@ -241,7 +250,10 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> BatchError + '_ {
 /// What differs between two experiments, in words (None when they are the same).
 fn difference(a: &Experiment, b: &Experiment) -> Option<String> {
     if a.inputs.arena.sha256 != b.inputs.arena.sha256 {
-        return Some(format!("arena {} vs {}", a.inputs.arena.path, b.inputs.arena.path));
+        return Some(format!(
+            "arena {} vs {}",
+            a.inputs.arena.path, b.inputs.arena.path
+        ));
     }
     if a.inputs.robot_urdf.sha256 != b.inputs.robot_urdf.sha256
         || a.inputs.robot_toml.sha256 != b.inputs.robot_toml.sha256
@@ -249,7 +261,10 @@ fn difference(a: &Experiment, b: &Experiment) -> Option<String> {
         return Some("the robot files differ".into());
     }
     if a.inputs.controller != b.inputs.controller {
-        return Some(format!("controller {} vs {}", a.inputs.controller, b.inputs.controller));
+        return Some(format!(
+            "controller {} vs {}",
+            a.inputs.controller, b.inputs.controller
+        ));
     }
     if a.inputs.model != b.inputs.model {
         return Some("the GP model differs".into());
@@ -261,7 +276,10 @@ fn difference(a: &Experiment, b: &Experiment) -> Option<String> {
         ));
     }
     if a.master_seed != b.master_seed {
-        return Some(format!("master seed {} vs {}", a.master_seed, b.master_seed));
+        return Some(format!(
+            "master seed {} vs {}",
+            a.master_seed, b.master_seed
+        ));
     }
     if a.trials != b.trials {
         return Some(format!("{} vs {} trials", a.trials, b.trials));
@@ -317,7 +335,10 @@ pub fn read_rows(path: &Path, repair: bool) -> Result<Vec<TrialRow>, BatchError>
                         problem,
                     });
                 }
-                let f = OpenOptions::new().write(true).open(path).map_err(io(path))?;
+                let f = OpenOptions::new()
+                    .write(true)
+                    .open(path)
+                    .map_err(io(path))?;
                 f.set_len(good_bytes).map_err(io(path))?;
                 break;
             }
@@ -416,7 +437,10 @@ pub fn run_batch(
         bar.set_position(done.len() as u64);
         bar
     });
-    let mut successes = done.iter().filter(|r| r.outcome == Outcome::Success).count() as u64;
+    let mut successes = done
+        .iter()
+        .filter(|r| r.outcome == Outcome::Success)
+        .count() as u64;
     let mut finished = done.len() as u64;
     let row_inputs = RowInputs {
         arena: setup.inputs.arena.sha256.clone(),

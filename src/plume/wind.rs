@@ -19,6 +19,14 @@ pub(crate) struct FlowObstacle {
     /// Free-stream velocity at the centre (mean + meander), refreshed every step.
     pub vx_inf: f64,
     pub vy_inf: f64,
+    /// Wake, refreshed with the free stream: its direction, peak extra diffusivity and length.
+    pub wake_ux: f64,
+    pub wake_uy: f64,
+    pub wake_peak_m2ps: f64,
+    pub wake_length_m: f64,
+    pub wake_inv_length: f64,
+    /// 1 / (1.25 a)^2: the wake's Gaussian width across.
+    pub wake_inv_b2: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -31,6 +39,30 @@ pub(crate) enum Shape {
         cos: f64,
         sin: f64,
     },
+}
+
+/// What one obstacle adds at (x, y): the potential-flow velocity (du, dv) and the wake's extra
+/// diffusivity. Branch-free, so that [`WindField::batch`] runs it over many points cheaply.
+#[inline(always)]
+fn obstacle_effect(o: &FlowObstacle, x: f64, y: f64) -> (f64, f64, f64) {
+    // Potential flow around a circle of radius a in the free stream V:
+    // u + i v = -a^2 conj(V) / conj(z)^2, z = (x - cx) + i (y - cy).
+    let ex = x - o.cx;
+    let ey = y - o.cy;
+    let r2 = (ex * ex + ey * ey).max(o.a2);
+    let k = o.a2 / (r2 * r2);
+    let c = ex * ex - ey * ey;
+    let s = 2.0 * ex * ey;
+    let du = -k * (o.vx_inf * c + o.vy_inf * s);
+    let dv = -k * (o.vx_inf * s - o.vy_inf * c);
+    // Wake: behind the obstacle along its free stream, for wake_length_m.
+    let along = ex * o.wake_ux + ey * o.wake_uy;
+    let across = -ex * o.wake_uy + ey * o.wake_ux;
+    let f = along * o.wake_inv_length;
+    let q = across * across * o.wake_inv_b2;
+    let w = o.wake_peak_m2ps * super::exp_neg(-0.5 * q.min(25.0)) * (1.0 - f);
+    let inside = f > 0.0 && f < 1.0 && q < 25.0;
+    (du, dv, if inside { w } else { 0.0 })
 }
 
 /// The wind field of one arena. Plain data; [`WindField::step`] advances the meander.
@@ -79,6 +111,12 @@ impl WindField {
                     shape: Shape::Circle,
                     vx_inf: 0.0,
                     vy_inf: 0.0,
+                    wake_ux: 1.0,
+                    wake_uy: 0.0,
+                    wake_peak_m2ps: 0.0,
+                    wake_length_m: 0.0,
+                    wake_inv_length: 0.0,
+                    wake_inv_b2: 1.0 / (1.5625 * radius_m * radius_m),
                 },
                 Obstacle::Box {
                     x_m,
@@ -101,6 +139,12 @@ impl WindField {
                         },
                         vx_inf: 0.0,
                         vy_inf: 0.0,
+                        wake_ux: 1.0,
+                        wake_uy: 0.0,
+                        wake_peak_m2ps: 0.0,
+                        wake_length_m: 0.0,
+                        wake_inv_length: 0.0,
+                        wake_inv_b2: 1.0 / (1.5625 * a * a),
                     }
                 }
             })
@@ -163,14 +207,19 @@ impl WindField {
     }
 
     /// Advances the corner meander by `dt_s` with Euler-Maruyama (the white noise scaled by
-    /// sqrt(dt), velocity updated with the new rate: semi-implicit, stable for w dt < 2).
+    /// sqrt(dt), velocity updated with the new rate: semi-implicit, stable for w dt < 2). The
+    /// increments are unit-variance uniforms (four 16-bit quarters of one u64): the filter sums
+    /// hundreds of them per correlation time, so the forcing is Gaussian where it matters
+    /// (Duenweg and Paul 1991), at the cost of one random word a step.
     pub fn step<R: Rng + ?Sized>(&mut self, dt_s: f64, rng: &mut R) {
         if self.meander_enabled() {
+            const SCALE: f64 = 3.464_101_615_137_754_6 / 65_536.0; // sqrt(12) / 2^16
             let w2 = self.omega * self.omega;
             let kick = self.gain * w2 * dt_s.sqrt();
             let damp = 2.0 * self.zeta * self.omega;
+            let bits = rng.next_u64();
             for i in 0..4 {
-                let xi: f64 = StandardNormal.sample(rng);
+                let xi = (((bits >> (16 * i)) & 0xffff) as f64 - 32_767.5) * SCALE;
                 self.vdot[i] += (-damp * self.vdot[i] - w2 * self.v[i]) * dt_s + kick * xi;
                 self.v[i] += self.vdot[i] * dt_s;
             }
@@ -182,8 +231,23 @@ impl WindField {
         for k in 0..self.obstacles.len() {
             let (cx, cy) = (self.obstacles[k].cx, self.obstacles[k].cy);
             let (u, v) = self.base_velocity(cx, cy);
-            self.obstacles[k].vx_inf = u;
-            self.obstacles[k].vy_inf = v;
+            let speed = u.hypot(v);
+            let mixing = self.wake_mixing;
+            let length = self.wake_length_diameters;
+            let o = &mut self.obstacles[k];
+            o.vx_inf = u;
+            o.vy_inf = v;
+            if speed > 0.0 {
+                o.wake_ux = u / speed;
+                o.wake_uy = v / speed;
+            }
+            o.wake_peak_m2ps = mixing * speed * o.a;
+            o.wake_length_m = length * 2.0 * o.a;
+            o.wake_inv_length = if o.wake_length_m > 0.0 {
+                1.0 / o.wake_length_m
+            } else {
+                0.0
+            };
         }
     }
 
@@ -198,6 +262,33 @@ impl WindField {
         let bottom = self.v[0] + s * (self.v[1] - self.v[0]);
         let top = self.v[2] + s * (self.v[3] - self.v[2]);
         bottom + t * (top - bottom)
+    }
+
+    /// True when the velocity is the mean flow plus the meander only (no obstacle, no wall).
+    pub(crate) fn is_free(&self) -> bool {
+        self.obstacles.is_empty() && self.wall_x.is_none() && self.wall_y.is_none()
+    }
+
+    /// The free flow as u = u0 - m dy, v = v0 + m dx with the meander
+    /// m = m0 + mx x + my y + mxy x y (the bilinear interpolation expanded; valid inside the
+    /// field): returns (u0, v0, dx, dy, m0, mx, my, mxy).
+    pub(crate) fn free_flow_coefficients(&self) -> [f64; 8] {
+        let (u0, v0) = (self.speed_mps * self.dx, self.speed_mps * self.dy);
+        if !self.meander_enabled() {
+            return [u0, v0, self.dx, self.dy, 0.0, 0.0, 0.0, 0.0];
+        }
+        // m = v0 + s (v1 - v0) + t (v2 - v0) + s t (v3 - v2 - v1 + v0), s = (x - x0) / w, ...
+        let [a, b, c, d] = self.v;
+        let (ks, kt) = (self.inv_w, self.inv_h);
+        let (sx, ty) = (b - a, c - a);
+        let st = d - c - b + a;
+        // s = ks x - ks x0, t = kt y - kt y0.
+        let (s0, t0) = (-ks * self.x0, -kt * self.y0);
+        let m0 = a + sx * s0 + ty * t0 + st * s0 * t0;
+        let mx = sx * ks + st * ks * t0;
+        let my = ty * kt + st * s0 * kt;
+        let mxy = st * ks * kt;
+        [u0, v0, self.dx, self.dy, m0, mx, my, mxy]
     }
 
     /// Mean flow plus meander, without obstacles or walls.
@@ -215,59 +306,82 @@ impl WindField {
     pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
         let (mut u, mut v) = self.base_velocity(x, y);
         for o in &self.obstacles {
-            // Potential flow around a circle of radius a in the free stream V:
-            // u + i v = -a^2 conj(V) / conj(z)^2, z = (x - cx) + i (y - cy).
-            let ex = x - o.cx;
-            let ey = y - o.cy;
-            let r2 = (ex * ex + ey * ey).max(o.a2);
-            let k = o.a2 / (r2 * r2);
-            let c = ex * ex - ey * ey;
-            let s = 2.0 * ex * ey;
-            u -= k * (o.vx_inf * c + o.vy_inf * s);
-            v -= k * (o.vx_inf * s - o.vy_inf * c);
+            let (du, dv, _) = obstacle_effect(o, x, y);
+            u += du;
+            v += dv;
         }
+        self.wall_damped(x, y, u, v)
+    }
+
+    /// The extra diffusivity of obstacle wakes at (x, y), m^2/s: wake_mixing |V| a on the
+    /// wake's centre line just behind the obstacle, Gaussian across (standard deviation 1.25 a),
+    /// falling linearly to zero at the wake's end.
+    #[inline]
+    pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
+        self.obstacles
+            .iter()
+            .map(|o| obstacle_effect(o, x, y).2)
+            .sum()
+    }
+
+    /// Velocity and wake diffusivity at many points inside the field at once (the same values
+    /// as [`WindField::velocity`] and [`WindField::wake_diffusivity_m2ps`]). Loops run over the
+    /// points for one obstacle at a time: short bodies without branches, which the processor
+    /// overlaps (or the compiler vectorises) instead of waiting on each division.
+    pub(crate) fn batch(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        u: &mut [f64],
+        v: &mut [f64],
+        extra: &mut [f64],
+    ) {
+        let [u0, v0, dx, dy, m0, mx, my, mxy] = self.free_flow_coefficients();
+        for ((((x, y), u), v), e) in xs
+            .iter()
+            .zip(ys)
+            .zip(u.iter_mut())
+            .zip(v.iter_mut())
+            .zip(extra.iter_mut())
+        {
+            let m = m0 + mx * x + my * y + mxy * x * y;
+            *u = u0 - m * dy;
+            *v = v0 + m * dx;
+            *e = 0.0;
+        }
+        for o in &self.obstacles {
+            for ((((x, y), u), v), e) in xs
+                .iter()
+                .zip(ys)
+                .zip(u.iter_mut())
+                .zip(v.iter_mut())
+                .zip(extra.iter_mut())
+            {
+                let (du, dv, de) = obstacle_effect(o, *x, *y);
+                *u += du;
+                *v += dv;
+                *e += de;
+            }
+        }
+        if self.wall_x.is_some() || self.wall_y.is_some() {
+            for (((x, y), u), v) in xs.iter().zip(ys).zip(u.iter_mut()).zip(v.iter_mut()) {
+                (*u, *v) = self.wall_damped(*x, *y, *u, *v);
+            }
+        }
+    }
+
+    /// Side walls: the wall-normal component falls linearly to zero across the wall layer.
+    #[inline]
+    fn wall_damped(&self, x: f64, y: f64, mut u: f64, mut v: f64) -> (f64, f64) {
         if let Some(layer) = self.wall_y {
             let d = (y - self.y0).min(self.y1 - y).max(0.0);
-            if d < layer {
-                v *= d / layer;
-            }
+            v *= (d / layer).min(1.0);
         }
         if let Some(layer) = self.wall_x {
             let d = (x - self.x0).min(self.x1 - x).max(0.0);
-            if d < layer {
-                u *= d / layer;
-            }
+            u *= (d / layer).min(1.0);
         }
         (u, v)
-    }
-
-    /// The extra diffusivity of obstacle wakes at (x, y), m^2/s: wake_mixing |V| a at the wake's
-    /// centre line just behind the obstacle, Gaussian across (width growing downstream), falling
-    /// linearly to zero at the wake's end.
-    #[inline]
-    pub fn wake_diffusivity_m2ps(&self, x: f64, y: f64) -> f64 {
-        let mut d = 0.0;
-        for o in &self.obstacles {
-            let speed = o.vx_inf.hypot(o.vy_inf);
-            if speed <= 0.0 {
-                continue;
-            }
-            let (ux, uy) = (o.vx_inf / speed, o.vy_inf / speed);
-            let (ex, ey) = (x - o.cx, y - o.cy);
-            let along = ex * ux + ey * uy;
-            let length = self.wake_length_diameters * 2.0 * o.a;
-            if along <= 0.0 || along >= length {
-                continue;
-            }
-            let across = -ex * uy + ey * ux;
-            let b = o.a * (1.0 + 0.5 * along / length);
-            d += self.wake_mixing
-                * speed
-                * o.a
-                * (-(across * across) / (2.0 * b * b)).exp()
-                * (1.0 - along / length);
-        }
-        d
     }
 
     /// Moves (x, y) out of every obstacle it lies in, onto the nearest surface point.
