@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod batch;
 pub mod drive;
 pub mod plume;
 pub mod run;
@@ -31,6 +32,8 @@ pub enum Command {
     Plume(plume::PlumeArgs),
     /// Run one closed-loop trial and write trial.json, trajectory.csv and trajectory.svg.
     Run(run::RunArgs),
+    /// Run many trials of one experiment (parallel, resumable, shardable).
+    Batch(batch::BatchArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -40,5 +43,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Calibrate(args) => drive::run_calibrate(args),
         Command::Plume(args) => plume::run(args),
         Command::Run(args) => run::run(args),
+        Command::Batch(args) => batch::run(args),
     }
 }
