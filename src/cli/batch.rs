@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::bail;
 use clap::Args;
 
-use crate::experiment::batch::{BatchOptions, Experiment, Shard, Summary, run_batch};
+use crate::experiment::batch::{BatchError, BatchOptions, Experiment, Shard, Summary, run_batch};
 use crate::experiment::{ControllerKind, Setup};
 
 use super::drive::DEFAULT_ROBOT;
@@ -126,6 +126,11 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
                 &summary,
             );
             Ok(ExitCode::SUCCESS)
+        }
+        Err(e @ BatchError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            // 128 + SIGINT, as shells report an interrupted command.
+            Ok(ExitCode::from(130))
         }
         Err(e) => Err(e.into()),
     }

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 pub mod batch;
 pub mod drive;
+pub mod merge;
 pub mod plume;
 pub mod run;
 
@@ -34,6 +35,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Run many trials of one experiment (parallel, resumable, shardable).
     Batch(batch::BatchArgs),
+    /// Merge the shards of one batch (from `batch --shard I/K`).
+    Merge(merge::MergeArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -44,5 +47,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plume(args) => plume::run(args),
         Command::Run(args) => run::run(args),
         Command::Batch(args) => batch::run(args),
+        Command::Merge(args) => merge::run(args),
     }
 }

@@ -1,0 +1,254 @@
+//! End-to-end tests of `batch`, `merge` and their failure modes through the real binary.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cpt-arena"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn batch(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "pmoth",
+        "--trials",
+        "12",
+        "--seed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+fn read(p: PathBuf) -> Vec<u8> {
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn jobs_and_shards_give_the_same_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = tmp.path().join("one");
+    let two = tmp.path().join("two");
+    assert!(batch(&one, &["--jobs", "1"]).status.success());
+    let o = batch(&two, &["--jobs", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        read(one.join("trials.jsonl")),
+        read(two.join("trials.jsonl"))
+    );
+    assert_eq!(
+        read(one.join("summary.json")),
+        read(two.join("summary.json"))
+    );
+    let text = String::from_utf8(read(one.join("trials.jsonl"))).unwrap();
+    assert_eq!(text.lines().count(), 12);
+
+    let mut shards = Vec::new();
+    for i in 0..4 {
+        let d = tmp.path().join(format!("shard{i}"));
+        let shard = format!("{i}/4");
+        let o = batch(&d, &["--shard", &shard, "--jobs", "1"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        shards.push(d.to_str().unwrap().to_string());
+    }
+    let merged = tmp.path().join("merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(shards.iter().rev().cloned());
+    args.extend(["--out".to_string(), merged.to_str().unwrap().to_string()]);
+    let o = bin().args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["trials.jsonl", "summary.json", "experiment.json"] {
+        assert_eq!(read(one.join(f)), read(merged.join(f)), "{f}");
+    }
+    // A missing shard is named.
+    let o = bin()
+        .args([
+            "merge",
+            &shards[0],
+            &shards[1],
+            "--out",
+            tmp.path().join("partial").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("2/4, 3/4"), "{}", stderr(&o));
+}
+
+fn slow_batch(out: &Path) -> Command {
+    let mut c = bin();
+    c.args([
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "casting",
+        "--trials",
+        "150",
+        "--jobs",
+        "2",
+        "--seed",
+        "9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    c
+}
+
+fn lines(p: &Path) -> usize {
+    std::fs::read_to_string(p)
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+}
+
+/// Starts the slow batch, waits until some rows are on disk, then sends `signal`.
+fn interrupt(out: &Path, signal: &str) -> std::process::ExitStatus {
+    let mut child = slow_batch(out).stderr(Stdio::null()).spawn().unwrap();
+    let rows = out.join("trials.jsonl");
+    let t0 = Instant::now();
+    while lines(&rows) < 5 && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait().unwrap()
+}
+
+#[test]
+fn kill_then_resume_equals_an_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    assert!(slow_batch(&whole).output().unwrap().status.success());
+
+    let killed = tmp.path().join("killed");
+    interrupt(&killed, "-KILL");
+    let partial = lines(&killed.join("trials.jsonl"));
+    assert!(partial < 150, "the batch finished before it was killed");
+    // Tear the last line, as a kill in the middle of a write would.
+    let rows = killed.join("trials.jsonl");
+    let text = std::fs::read_to_string(&rows).unwrap();
+    std::fs::write(&rows, &text[..text.len() - 17]).unwrap();
+    // Without --resume the directory is refused, untouched.
+    let o = slow_batch(&killed).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    let mut resume = slow_batch(&killed);
+    resume.arg("--resume");
+    let o = resume.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        read(whole.join("trials.jsonl")),
+        read(killed.join("trials.jsonl"))
+    );
+    assert_eq!(
+        read(whole.join("summary.json")),
+        read(killed.join("summary.json"))
+    );
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_and_resume_finishes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("b");
+    let status = interrupt(&out, "-INT");
+    assert_eq!(status.code(), Some(130));
+    let text = std::fs::read_to_string(out.join("trials.jsonl")).unwrap();
+    assert!(text.ends_with('\n'), "a clean stop leaves whole lines");
+    assert!(!out.join("summary.json").exists());
+    let mut resume = slow_batch(&out);
+    resume.arg("--resume");
+    assert!(resume.output().unwrap().status.success());
+    assert_eq!(lines(&out.join("trials.jsonl")), 150);
+}
+
+fn assert_refused(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(needle), "`{needle}` missing from: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_batch_inputs_are_refused_and_touch_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("b");
+    let out_s = out.to_str().unwrap();
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "greedy",
+        "--trials",
+        "3",
+        "--out",
+        out_s,
+    ]);
+    assert_refused(&o, "unknown controller `greedy`");
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "pmoth",
+        "--trials",
+        "0",
+        "--out",
+        out_s,
+    ]);
+    assert_refused(&o, "--trials");
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "pmoth",
+        "--trials",
+        "3",
+        "--shard",
+        "5/4",
+        "--out",
+        out_s,
+    ]);
+    assert_refused(&o, "5/4");
+    assert!(!out.exists());
+
+    assert!(batch(&out, &[]).status.success());
+    let before = read(out.join("trials.jsonl"));
+    let summary = read(out.join("summary.json"));
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-obstacle.toml",
+        "--controller",
+        "pmoth",
+        "--trials",
+        "12",
+        "--seed",
+        "5",
+        "--out",
+        out_s,
+        "--resume",
+    ]);
+    assert_refused(&o, "another experiment");
+    assert_eq!(read(out.join("trials.jsonl")), before);
+    assert_eq!(read(out.join("summary.json")), summary);
+}
