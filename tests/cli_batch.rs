@@ -252,3 +252,58 @@ fn bad_batch_inputs_are_refused_and_touch_nothing() {
     assert_eq!(read(out.join("trials.jsonl")), before);
     assert_eq!(read(out.join("summary.json")), summary);
 }
+
+#[test]
+fn compare_flags_a_worse_candidate_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = |n: &str| tmp.path().join(n);
+    let mk = |out: &Path, arena: &str, controller: &str, seed: &str| {
+        let o = run(&[
+            "batch",
+            "--arena",
+            arena,
+            "--controller",
+            controller,
+            "--trials",
+            "16",
+            "--seed",
+            seed,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    mk(&d("pmoth"), "arenas/robot-open.toml", "pmoth", "1");
+    mk(&d("random"), "arenas/robot-open.toml", "random", "1");
+    mk(&d("fresh"), "arenas/robot-open.toml", "pmoth", "2");
+    mk(&d("obstacle"), "arenas/robot-obstacle.toml", "pmoth", "1");
+    let cmp = |a: &str, b: &str, extra: &[&str]| {
+        let mut args = vec!["compare", a, b, "--json"];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let p = d("pmoth");
+    let (p, r, f, ob) = (
+        p.to_str().unwrap(),
+        d("random").to_str().unwrap().to_string(),
+        d("fresh").to_str().unwrap().to_string(),
+        d("obstacle").to_str().unwrap().to_string(),
+    );
+    let o = cmp(p, &r, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["test"], "mcnemar_exact");
+    let o = cmp(p, &f, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["test"], "fisher_exact");
+    let o = cmp(p, &ob, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--allow-different"), "{}", stderr(&o));
+    let o = cmp(p, &ob, &["--allow-different"]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(1)),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod batch;
+pub mod compare;
 pub mod drive;
 pub mod merge;
 pub mod plume;
@@ -37,6 +38,8 @@ pub enum Command {
     Batch(batch::BatchArgs),
     /// Merge the shards of one batch (from `batch --shard I/K`).
     Merge(merge::MergeArgs),
+    /// Regression gate: is the candidate batch's success rate worse than the base's?
+    Compare(compare::CompareArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -48,5 +51,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run::run(args),
         Command::Batch(args) => batch::run(args),
         Command::Merge(args) => merge::run(args),
+        Command::Compare(args) => compare::run(args),
     }
 }

@@ -13,6 +13,7 @@ use crate::trial::{Outcome, TrialError, TrialOptions, TrialResult, TrialSeeds, r
 use crate::util::{InputFile, derive_seed};
 
 pub mod batch;
+pub mod compare;
 pub mod stats;
 
 /// The built-in controllers.

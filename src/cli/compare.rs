@@ -1,0 +1,70 @@
+//! `cpt-arena compare`: the regression gate. Exit 0: no evidence the candidate is worse;
+//! 1: it is worse at the given alpha; 2: error.
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+
+use crate::experiment::compare::compare;
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The base batch directory.
+    pub base: PathBuf,
+    /// The candidate batch directory.
+    pub candidate: PathBuf,
+    /// Significance level of the one-sided test.
+    #[arg(long, default_value_t = 0.05)]
+    pub alpha: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Compare batches that ran in different arenas or with different robots.
+    #[arg(long)]
+    pub allow_different: bool,
+}
+
+pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    let c = compare(
+        &args.base,
+        &args.candidate,
+        args.alpha,
+        args.allow_different,
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+    } else {
+        for (label, s) in [("base", &c.base), ("candidate", &c.candidate)] {
+            println!(
+                "{label:<9}  {:<8} {:>4}/{:<4} {:>5.1} %  (95 % CI {:.1}-{:.1} %)  {}",
+                s.controller,
+                s.successes,
+                s.n,
+                100.0 * s.rate,
+                100.0 * s.rate_ci95[0],
+                100.0 * s.rate_ci95[1],
+                s.dir
+            );
+        }
+        let detail = c.discordant.map_or(String::new(), |[b, k]| {
+            format!(" on the same seeds ({b} solved by the base only, {k} by the candidate only)")
+        });
+        println!(
+            "{}{detail}: one-sided p = {:.3e} (candidate worse?)",
+            c.test, c.p_value
+        );
+        println!(
+            "{}",
+            if c.regression {
+                format!("REGRESSION: the candidate is worse at alpha = {}", c.alpha)
+            } else {
+                format!("no evidence of a regression at alpha = {}", c.alpha)
+            }
+        );
+    }
+    Ok(if c.regression {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}

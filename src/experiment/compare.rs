@@ -1,0 +1,155 @@
+//! Regression gate between two batches: is the candidate's success rate worse than the base's?
+//! McNemar's exact test when both ran on the same seeds (paired by trial index), Fisher's exact
+//! test otherwise; both one-sided (MODELS.md section 10).
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::batch::{BatchError, Experiment, TrialRow, read_batch};
+use super::stats::{RateTable, Z_95, fisher_exact_worse, mcnemar_exact_worse, wilson_interval};
+use crate::trial::Outcome;
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CompareError {
+    #[error(transparent)]
+    Batch(#[from] BatchError),
+    #[error(
+        "the batches ran on different inputs ({0}); pass --allow-different to compare them anyway"
+    )]
+    DifferentInputs(String),
+    #[error("{0} holds no finished trials")]
+    Empty(String),
+    #[error("--alpha must lie strictly between 0 and 1, got {0}")]
+    BadAlpha(f64),
+}
+
+/// One side of a comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Side {
+    pub dir: String,
+    pub controller: String,
+    pub n: u64,
+    pub successes: u64,
+    pub rate: f64,
+    pub rate_ci95: [f64; 2],
+}
+
+/// The verdict of `compare`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    pub base: Side,
+    pub candidate: Side,
+    /// `mcnemar_exact` (same seeds) or `fisher_exact`.
+    pub test: &'static str,
+    /// For McNemar: trials only the base / only the candidate solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discordant: Option<[u64; 2]>,
+    /// One-sided p-value of "the candidate is worse".
+    pub p_value: f64,
+    pub alpha: f64,
+    pub regression: bool,
+}
+
+fn side(dir: &Path, exp: &Experiment, rows: &[TrialRow]) -> Side {
+    let valid: Vec<&TrialRow> = rows
+        .iter()
+        .filter(|r| r.outcome != Outcome::NumericalError)
+        .collect();
+    let n = valid.len() as u64;
+    let successes = valid
+        .iter()
+        .filter(|r| r.outcome == Outcome::Success)
+        .count() as u64;
+    let (lo, hi) = wilson_interval(successes, n, Z_95);
+    Side {
+        dir: dir.display().to_string(),
+        controller: exp.inputs.controller.clone(),
+        n,
+        successes,
+        rate: if n > 0 {
+            successes as f64 / n as f64
+        } else {
+            0.0
+        },
+        rate_ci95: [lo, hi],
+    }
+}
+
+/// Compares two batch directories.
+pub fn compare(
+    base_dir: &Path,
+    cand_dir: &Path,
+    alpha: f64,
+    allow_different: bool,
+) -> Result<Comparison, CompareError> {
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return Err(CompareError::BadAlpha(alpha));
+    }
+    let (be, br) = read_batch(base_dir)?;
+    let (ce, cr) = read_batch(cand_dir)?;
+    for (dir, rows) in [(base_dir, &br), (cand_dir, &cr)] {
+        if rows.is_empty() {
+            return Err(CompareError::Empty(dir.display().to_string()));
+        }
+    }
+    if !allow_different {
+        if be.inputs.arena.sha256 != ce.inputs.arena.sha256 {
+            return Err(CompareError::DifferentInputs(format!(
+                "arena {} vs {}",
+                be.inputs.arena.path, ce.inputs.arena.path
+            )));
+        }
+        if be.inputs.robot_urdf.sha256 != ce.inputs.robot_urdf.sha256
+            || be.inputs.robot_toml.sha256 != ce.inputs.robot_toml.sha256
+        {
+            return Err(CompareError::DifferentInputs(
+                "the robot files differ".into(),
+            ));
+        }
+    }
+    let base = side(base_dir, &be, &br);
+    let candidate = side(cand_dir, &ce, &cr);
+    let same_seeds = be.master_seed == ce.master_seed
+        && br.iter().map(|r| r.seeds).eq(cr.iter().map(|r| r.seeds));
+    let (test, discordant, p_value) = if same_seeds {
+        let cand: BTreeMap<u64, &TrialRow> = cr.iter().map(|r| (r.index, r)).collect();
+        let (mut base_only, mut cand_only) = (0, 0);
+        for b in &br {
+            let Some(c) = cand.get(&b.index) else {
+                continue;
+            };
+            if b.outcome == Outcome::NumericalError || c.outcome == Outcome::NumericalError {
+                continue;
+            }
+            match (b.outcome == Outcome::Success, c.outcome == Outcome::Success) {
+                (true, false) => base_only += 1,
+                (false, true) => cand_only += 1,
+                _ => {}
+            }
+        }
+        (
+            "mcnemar_exact",
+            Some([base_only, cand_only]),
+            mcnemar_exact_worse(base_only, cand_only),
+        )
+    } else {
+        let p = fisher_exact_worse(RateTable {
+            base_successes: base.successes,
+            base_n: base.n,
+            cand_successes: candidate.successes,
+            cand_n: candidate.n,
+        });
+        ("fisher_exact", None, p)
+    };
+    Ok(Comparison {
+        base,
+        candidate,
+        test,
+        discordant,
+        p_value,
+        alpha,
+        regression: p_value < alpha,
+    })
+}
