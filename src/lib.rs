@@ -9,6 +9,7 @@ pub mod cli;
 pub mod controller;
 pub mod experiment;
 pub mod plume;
+pub mod report;
 pub mod robot;
 pub mod sensor;
 pub mod trial;

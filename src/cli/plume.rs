@@ -17,8 +17,9 @@ use clap::Args;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::arena::{Arena, Obstacle};
-use crate::plume::Plume;
+use crate::arena::Arena;
+use crate::plume::{FieldGrid, Plume};
+use crate::report::svg;
 use crate::sensor::{EdgeDetector, Mics5524, Mics5524Params, SampleClock};
 
 /// Flags of `cpt-arena plume`.
@@ -53,13 +54,6 @@ pub struct PlumeArgs {
     pub sensor: Option<PathBuf>,
 }
 
-struct Grid {
-    nx: usize,
-    ny: usize,
-    points: Vec<(f64, f64)>,
-    cell_m: f64,
-}
-
 /// Runs the command.
 pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
     let arena = Arena::load(&args.arena)?;
@@ -92,27 +86,7 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
 
-    let f = &arena.field;
-    let longer = f.width_m().max(f.height_m());
-    let cell_m = longer / args.grid as f64;
-    let nx = ((f.width_m() / cell_m).round() as usize).max(1);
-    let ny = ((f.height_m() / cell_m).round() as usize).max(1);
-    let (cx, cy) = (f.width_m() / nx as f64, f.height_m() / ny as f64);
-    let mut points = Vec::with_capacity(nx * ny);
-    for j in 0..ny {
-        for i in 0..nx {
-            points.push((
-                f.x_min_m + (i as f64 + 0.5) * cx,
-                f.y_min_m + (j as f64 + 0.5) * cy,
-            ));
-        }
-    }
-    let grid = Grid {
-        nx,
-        ny,
-        points,
-        cell_m,
-    };
+    let grid = FieldGrid::new(&arena.field, args.grid);
 
     let dt = arena.steps.plume_s;
     let steps = (args.duration / dt).round().max(1.0) as u64;
@@ -215,9 +189,9 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
     write(
         out,
         "mean_map.svg",
-        &heat_map_svg(
+        &svg::heat_map_svg(
             &arena,
-            &grid,
+            (grid.nx, grid.ny),
             &mean_v,
             (vmin, vmax),
             &format!(
@@ -231,16 +205,20 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
     write(
         out,
         "detection_rate.svg",
-        &heat_map_svg(
+        &svg::heat_map_svg(
             &arena,
-            &grid,
+            (grid.nx, grid.ny),
             &rate,
             (0.0, 1.0),
             &format!("{}: detection rate of the {pulses} pulses", arena.name),
             &probes,
         ),
     )?;
-    write(out, "snapshot.svg", &snapshot_svg(&arena, &plume, &probes))?;
+    write(
+        out,
+        "snapshot.svg",
+        &svg::snapshot_svg(&arena, &plume, &probes),
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -311,257 +289,3 @@ fn count_pulses(arena: &Arena, duration_s: f64) -> u64 {
 }
 
 // ---- SVG (hand-written: rectangles, circles and unmeasured text are all we need) ----
-
-const PX_PER_M_TARGET: f64 = 640.0;
-const MARGIN_PX: f64 = 50.0;
-
-struct Frame {
-    scale: f64,
-    x0: f64,
-    y1: f64,
-    w: f64,
-    h: f64,
-}
-
-impl Frame {
-    fn new(arena: &Arena) -> Frame {
-        let f = &arena.field;
-        let scale = PX_PER_M_TARGET / f.width_m().max(f.height_m());
-        Frame {
-            scale,
-            x0: f.x_min_m,
-            y1: f.y_max_m,
-            w: f.width_m() * scale,
-            h: f.height_m() * scale,
-        }
-    }
-    fn px(&self, x: f64) -> f64 {
-        MARGIN_PX + (x - self.x0) * self.scale
-    }
-    fn py(&self, y: f64) -> f64 {
-        MARGIN_PX + (self.y1 - y) * self.scale
-    }
-    fn header(&self, out: &mut String, title: &str, extra_w: f64) {
-        let _ = writeln!(
-            out,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="12">"#,
-            self.w + 2.0 * MARGIN_PX + extra_w,
-            self.h + 2.0 * MARGIN_PX
-        );
-        let _ = writeln!(
-            out,
-            r#"<rect width="100%" height="100%" fill="white"/><text x="{MARGIN_PX}" y="20">{}</text>"#,
-            escape(title)
-        );
-    }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// Viridis-like colour ramp, t in [0, 1].
-fn colour(t: f64) -> String {
-    const STOPS: [(f64, f64, f64); 5] = [
-        (68.0, 1.0, 84.0),
-        (59.0, 82.0, 139.0),
-        (33.0, 145.0, 140.0),
-        (94.0, 201.0, 98.0),
-        (253.0, 231.0, 37.0),
-    ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let s = t * 4.0;
-    let i = (s.floor() as usize).min(3);
-    let u = s - i as f64;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    let mix = |p: f64, q: f64| (p + (q - p) * u).round() as u8;
-    format!(
-        "#{:02x}{:02x}{:02x}",
-        mix(a.0, b.0),
-        mix(a.1, b.1),
-        mix(a.2, b.2)
-    )
-}
-
-fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64, f64)]) {
-    let _ = writeln!(
-        out,
-        r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{}"/>"#,
-        fr.w,
-        fr.h,
-        if arena.field.boundary == crate::arena::Boundary::Walls {
-            3
-        } else {
-            1
-        }
-    );
-    for o in &arena.obstacles {
-        match *o {
-            Obstacle::Circle { x_m, y_m, radius_m } => {
-                let _ = writeln!(
-                    out,
-                    r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#888" stroke="black"/>"##,
-                    fr.px(x_m),
-                    fr.py(y_m),
-                    radius_m * fr.scale
-                );
-            }
-            Obstacle::Box {
-                x_m,
-                y_m,
-                size_x_m,
-                size_y_m,
-                angle_rad,
-            } => {
-                let (s, c) = angle_rad.sin_cos();
-                let mut pts = String::new();
-                for (lx, ly) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                    let (lx, ly) = (0.5 * lx * size_x_m, 0.5 * ly * size_y_m);
-                    let _ = write!(
-                        pts,
-                        "{:.1},{:.1} ",
-                        fr.px(x_m + c * lx - s * ly),
-                        fr.py(y_m + s * lx + c * ly)
-                    );
-                }
-                let _ = writeln!(
-                    out,
-                    r##"<polygon points="{}" fill="#888" stroke="black"/>"##,
-                    pts.trim_end()
-                );
-            }
-        }
-    }
-    let _ = writeln!(
-        out,
-        r#"<circle cx="{:.1}" cy="{:.1}" r="5" fill="red" stroke="white"/>"#,
-        fr.px(arena.source.x_m),
-        fr.py(arena.source.y_m)
-    );
-    for (i, &(x, y)) in probes.iter().enumerate() {
-        let _ = writeln!(
-            out,
-            r#"<rect x="{:.1}" y="{:.1}" width="8" height="8" fill="white" stroke="black"/><text x="{:.1}" y="{:.1}">P{i}</text>"#,
-            fr.px(x) - 4.0,
-            fr.py(y) - 4.0,
-            fr.px(x) + 6.0,
-            fr.py(y) - 6.0
-        );
-    }
-    // Wind arrow and axis labels.
-    let (dx, dy) = arena.wind.downwind();
-    let (ax, ay) = (MARGIN_PX + 20.0, MARGIN_PX + fr.h + 30.0);
-    let _ = writeln!(
-        out,
-        r#"<line x1="{ax:.1}" y1="{ay:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/><circle cx="{:.1}" cy="{:.1}" r="3"/><text x="{:.1}" y="{:.1}">wind {:.2} m/s</text>"#,
-        ax + 20.0 * dx,
-        ay - 20.0 * dy,
-        ax + 20.0 * dx,
-        ay - 20.0 * dy,
-        ax + 30.0,
-        ay + 4.0,
-        arena.wind.speed_mps
-    );
-    let f = &arena.field;
-    let _ = writeln!(
-        out,
-        r#"<text x="{:.1}" y="{:.1}">x {:.2}..{:.2} m, y {:.2}..{:.2} m</text>"#,
-        MARGIN_PX + fr.w - 220.0,
-        MARGIN_PX + fr.h + 34.0,
-        f.x_min_m,
-        f.x_max_m,
-        f.y_min_m,
-        f.y_max_m
-    );
-}
-
-fn heat_map_svg(
-    arena: &Arena,
-    grid: &Grid,
-    values: &[f64],
-    (lo, hi): (f64, f64),
-    title: &str,
-    probes: &[(f64, f64)],
-) -> String {
-    let fr = Frame::new(arena);
-    let mut out = String::new();
-    fr.header(&mut out, title, 90.0);
-    let f = &arena.field;
-    let (cw, ch) = (
-        f.width_m() / grid.nx as f64 * fr.scale,
-        f.height_m() / grid.ny as f64 * fr.scale,
-    );
-    let _ = grid.cell_m;
-    let span = (hi - lo).max(1e-12);
-    for j in 0..grid.ny {
-        for i in 0..grid.nx {
-            let v = values[j * grid.nx + i];
-            let _ = writeln!(
-                out,
-                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
-                MARGIN_PX + i as f64 * cw,
-                MARGIN_PX + fr.h - (j + 1) as f64 * ch,
-                cw + 0.3,
-                ch + 0.3,
-                colour((v - lo) / span)
-            );
-        }
-    }
-    draw_geometry(&mut out, &fr, arena, probes);
-    // Colour bar.
-    let bx = MARGIN_PX + fr.w + 20.0;
-    for k in 0..50 {
-        let t = k as f64 / 49.0;
-        let _ = writeln!(
-            out,
-            r#"<rect x="{bx:.1}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
-            MARGIN_PX + fr.h * (1.0 - (k + 1) as f64 / 50.0),
-            fr.h / 50.0 + 0.3,
-            colour(t)
-        );
-    }
-    let _ = writeln!(
-        out,
-        r#"<text x="{:.1}" y="{:.1}">{hi:.3}</text><text x="{:.1}" y="{:.1}">{lo:.3}</text>"#,
-        bx + 20.0,
-        MARGIN_PX + 10.0,
-        bx + 20.0,
-        MARGIN_PX + fr.h
-    );
-    out.push_str("</svg>\n");
-    out
-}
-
-fn snapshot_svg(arena: &Arena, plume: &Plume, probes: &[(f64, f64)]) -> String {
-    let fr = Frame::new(arena);
-    let mut out = String::new();
-    fr.header(
-        &mut out,
-        &format!(
-            "{}: {} live filaments at t = {:.2} s",
-            arena.name,
-            plume.live_filaments(),
-            plume.time_s()
-        ),
-        0.0,
-    );
-    let fil = plume.filaments();
-    for i in 0..fil.x_m.len() {
-        let _ = writeln!(
-            out,
-            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#2a7fff" fill-opacity="0.25"/>"##,
-            fr.px(fil.x_m[i]),
-            fr.py(fil.y_m[i]),
-            (fil.r2_m2[i].sqrt() * fr.scale).max(0.8)
-        );
-    }
-    draw_geometry(&mut out, &fr, arena, probes);
-    out.push_str("</svg>\n");
-    out
-}

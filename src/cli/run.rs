@@ -8,6 +8,8 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::experiment::{ControllerKind, Inputs, Setup, TrialRecord};
+use crate::plume::{FieldGrid, mean_concentration_ppm};
+use crate::report::svg::{PathView, trajectory_svg};
 use crate::util::write_atomic;
 
 use super::drive::DEFAULT_ROBOT;
@@ -99,5 +101,39 @@ fn write_outputs(
     let bytes = w.into_inner().context("cannot format trajectory.csv")?;
     let path = dir.join("trajectory.csv");
     write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+
+    let svg = trajectory_figure(setup, record);
+    let path = dir.join("trajectory.svg");
+    write_atomic(&path, svg.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// The arena, the trial's mean plume (40 s on its own seed), the source circle and the path.
+pub fn trajectory_figure(setup: &Setup, record: &TrialRecord) -> String {
+    let arena = &setup.arena;
+    let grid = FieldGrid::new(&arena.field, 36);
+    let mean = mean_concentration_ppm(arena, record.seeds.environment, &grid, 40.0, 0.1);
+    let r = &record.result;
+    let mut points = vec![(r.start.x_m, r.start.y_m, "start")];
+    points.extend(r.trajectory.iter().map(|t| (t.x_m, t.y_m, t.state)));
+    points.push((r.end.x_m, r.end.y_m, points.last().map_or("end", |p| p.2)));
+    let path = PathView {
+        label: setup.inputs.controller.clone(),
+        points,
+    };
+    trajectory_svg(
+        arena,
+        Some((&grid, &mean)),
+        &[path],
+        &format!(
+            "{} in {}: {} after {:.1} s (trial {}, seed {})",
+            setup.inputs.controller,
+            arena.name,
+            r.outcome.as_str(),
+            r.end_time_s,
+            record.index,
+            record.seeds.environment
+        ),
+    )
 }

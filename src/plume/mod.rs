@@ -27,7 +27,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::arena::{Arena, Boundary, Emission};
 
+mod grid;
 mod wind;
+pub use grid::{FieldGrid, mean_concentration_ppm};
 pub use wind::WindField;
 
 /// (2 pi)^(3/2): the normalisation of a 3-D Gaussian.

@@ -1,0 +1,577 @@
+//! Hand-written SVG (rectangles, circles, paths and unmeasured text are all the plots need):
+//! arena maps, heat maps, trajectories and simple charts.
+use std::fmt::Write as _;
+
+use crate::arena::{Arena, Obstacle};
+use crate::plume::Plume;
+
+const PX_PER_M_TARGET: f64 = 640.0;
+/// Margin around the field, px.
+pub const MARGIN_PX: f64 = 50.0;
+
+/// Maps an arena's field to SVG pixels (y up in the world, down on the page).
+pub struct Frame {
+    pub scale: f64,
+    x0: f64,
+    y1: f64,
+    pub w: f64,
+    pub h: f64,
+}
+
+impl Frame {
+    pub fn new(arena: &Arena) -> Frame {
+        let f = &arena.field;
+        let scale = PX_PER_M_TARGET / f.width_m().max(f.height_m());
+        Frame {
+            scale,
+            x0: f.x_min_m,
+            y1: f.y_max_m,
+            w: f.width_m() * scale,
+            h: f.height_m() * scale,
+        }
+    }
+    pub fn px(&self, x: f64) -> f64 {
+        MARGIN_PX + (x - self.x0) * self.scale
+    }
+    pub fn py(&self, y: f64) -> f64 {
+        MARGIN_PX + (self.y1 - y) * self.scale
+    }
+    /// Opens the document: size, white background, title; `extra_w` widens it (legends).
+    pub fn header(&self, out: &mut String, title: &str, extra_w: f64) {
+        let _ = writeln!(
+            out,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="12">"#,
+            self.w + 2.0 * MARGIN_PX + extra_w,
+            self.h + 2.0 * MARGIN_PX
+        );
+        let _ = writeln!(
+            out,
+            r#"<rect width="100%" height="100%" fill="white"/><text x="{MARGIN_PX}" y="20">{}</text>"#,
+            escape(title)
+        );
+    }
+}
+
+/// Escapes text for SVG.
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Viridis-like colour ramp, t in [0, 1].
+pub fn colour(t: f64) -> String {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = t * 4.0;
+    let i = (s.floor() as usize).min(3);
+    let u = s - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |p: f64, q: f64| (p + (q - p) * u).round() as u8;
+    format!(
+        "#{:02x}{:02x}{:02x}",
+        mix(a.0, b.0),
+        mix(a.1, b.1),
+        mix(a.2, b.2)
+    )
+}
+
+/// The field's edge (thick for walls), obstacles, source, probes and the wind arrow.
+pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64, f64)]) {
+    let _ = writeln!(
+        out,
+        r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{}"/>"#,
+        fr.w,
+        fr.h,
+        if arena.field.boundary == crate::arena::Boundary::Walls {
+            3
+        } else {
+            1
+        }
+    );
+    for o in &arena.obstacles {
+        match *o {
+            Obstacle::Circle { x_m, y_m, radius_m } => {
+                let _ = writeln!(
+                    out,
+                    r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#888" stroke="black"/>"##,
+                    fr.px(x_m),
+                    fr.py(y_m),
+                    radius_m * fr.scale
+                );
+            }
+            Obstacle::Box {
+                x_m,
+                y_m,
+                size_x_m,
+                size_y_m,
+                angle_rad,
+            } => {
+                let (s, c) = angle_rad.sin_cos();
+                let mut pts = String::new();
+                for (lx, ly) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    let (lx, ly) = (0.5 * lx * size_x_m, 0.5 * ly * size_y_m);
+                    let _ = write!(
+                        pts,
+                        "{:.1},{:.1} ",
+                        fr.px(x_m + c * lx - s * ly),
+                        fr.py(y_m + s * lx + c * ly)
+                    );
+                }
+                let _ = writeln!(
+                    out,
+                    r##"<polygon points="{}" fill="#888" stroke="black"/>"##,
+                    pts.trim_end()
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        r#"<circle cx="{:.1}" cy="{:.1}" r="5" fill="red" stroke="white"/>"#,
+        fr.px(arena.source.x_m),
+        fr.py(arena.source.y_m)
+    );
+    for (i, &(x, y)) in probes.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            r#"<rect x="{:.1}" y="{:.1}" width="8" height="8" fill="white" stroke="black"/><text x="{:.1}" y="{:.1}">P{i}</text>"#,
+            fr.px(x) - 4.0,
+            fr.py(y) - 4.0,
+            fr.px(x) + 6.0,
+            fr.py(y) - 6.0
+        );
+    }
+    // Wind arrow and axis labels.
+    let (dx, dy) = arena.wind.downwind();
+    let (ax, ay) = (MARGIN_PX + 20.0, MARGIN_PX + fr.h + 30.0);
+    let _ = writeln!(
+        out,
+        r#"<line x1="{ax:.1}" y1="{ay:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/><circle cx="{:.1}" cy="{:.1}" r="3"/><text x="{:.1}" y="{:.1}">wind {:.2} m/s</text>"#,
+        ax + 20.0 * dx,
+        ay - 20.0 * dy,
+        ax + 20.0 * dx,
+        ay - 20.0 * dy,
+        ax + 30.0,
+        ay + 4.0,
+        arena.wind.speed_mps
+    );
+    let f = &arena.field;
+    let _ = writeln!(
+        out,
+        r#"<text x="{:.1}" y="{:.1}">x {:.2}..{:.2} m, y {:.2}..{:.2} m</text>"#,
+        MARGIN_PX + fr.w - 220.0,
+        MARGIN_PX + fr.h + 34.0,
+        f.x_min_m,
+        f.x_max_m,
+        f.y_min_m,
+        f.y_max_m
+    );
+}
+
+/// A heat map of `values` on an `nx` x `ny` grid of cells covering the field (row-major from
+/// the bottom row), with the arena drawn over it and a colour bar.
+pub fn heat_map_svg(
+    arena: &Arena,
+    (nx, ny): (usize, usize),
+    values: &[f64],
+    (lo, hi): (f64, f64),
+    title: &str,
+    probes: &[(f64, f64)],
+) -> String {
+    let fr = Frame::new(arena);
+    let mut out = String::new();
+    fr.header(&mut out, title, 90.0);
+    let f = &arena.field;
+    let (cw, ch) = (
+        f.width_m() / nx as f64 * fr.scale,
+        f.height_m() / ny as f64 * fr.scale,
+    );
+    let span = (hi - lo).max(1e-12);
+    for j in 0..ny {
+        for i in 0..nx {
+            let v = values[j * nx + i];
+            let _ = writeln!(
+                out,
+                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
+                MARGIN_PX + i as f64 * cw,
+                MARGIN_PX + fr.h - (j + 1) as f64 * ch,
+                cw + 0.3,
+                ch + 0.3,
+                colour((v - lo) / span)
+            );
+        }
+    }
+    draw_geometry(&mut out, &fr, arena, probes);
+    // Colour bar.
+    let bx = MARGIN_PX + fr.w + 20.0;
+    for k in 0..50 {
+        let t = k as f64 / 49.0;
+        let _ = writeln!(
+            out,
+            r#"<rect x="{bx:.1}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
+            MARGIN_PX + fr.h * (1.0 - (k + 1) as f64 / 50.0),
+            fr.h / 50.0 + 0.3,
+            colour(t)
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{:.1}" y="{:.1}">{hi:.3}</text><text x="{:.1}" y="{:.1}">{lo:.3}</text>"#,
+        bx + 20.0,
+        MARGIN_PX + 10.0,
+        bx + 20.0,
+        MARGIN_PX + fr.h
+    );
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The arena and the live filaments of a plume.
+pub fn snapshot_svg(arena: &Arena, plume: &Plume, probes: &[(f64, f64)]) -> String {
+    let fr = Frame::new(arena);
+    let mut out = String::new();
+    fr.header(
+        &mut out,
+        &format!(
+            "{}: {} live filaments at t = {:.2} s",
+            arena.name,
+            plume.live_filaments(),
+            plume.time_s()
+        ),
+        0.0,
+    );
+    let fil = plume.filaments();
+    for i in 0..fil.x_m.len() {
+        let _ = writeln!(
+            out,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#2a7fff" fill-opacity="0.25"/>"##,
+            fr.px(fil.x_m[i]),
+            fr.py(fil.y_m[i]),
+            (fil.r2_m2[i].sqrt() * fr.scale).max(0.8)
+        );
+    }
+    draw_geometry(&mut out, &fr, arena, probes);
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Categorical colours (colour-blind-safe, Okabe-Ito).
+pub const PALETTE: [&str; 8] = [
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000",
+];
+
+/// A robot path to draw: one row per sample, each with the controller's state label.
+pub struct PathView<'a> {
+    pub label: String,
+    /// (x, y, state) per sample.
+    pub points: Vec<(f64, f64, &'a str)>,
+}
+
+/// The arena with (optionally) the mean plume under it, the source and its success circle, and
+/// paths coloured by controller state.
+pub fn trajectory_svg(
+    arena: &Arena,
+    mean_ppm: Option<(&crate::plume::FieldGrid, &[f64])>,
+    paths: &[PathView<'_>],
+    title: &str,
+) -> String {
+    let fr = Frame::new(arena);
+    let mut out = String::new();
+    fr.header(&mut out, title, 150.0);
+    if let Some((grid, values)) = mean_ppm {
+        let f = &arena.field;
+        let (cw, ch) = (
+            f.width_m() / grid.nx as f64 * fr.scale,
+            f.height_m() / grid.ny as f64 * fr.scale,
+        );
+        let max = values.iter().copied().fold(1e-9, f64::max);
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                let v = values[j * grid.nx + i];
+                let t = (1.0 + v).ln() / (1.0 + max).ln();
+                let _ = writeln!(
+                    out,
+                    r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{}" fill-opacity="0.55"/>"#,
+                    MARGIN_PX + i as f64 * cw,
+                    MARGIN_PX + fr.h - (j + 1) as f64 * ch,
+                    cw + 0.3,
+                    ch + 0.3,
+                    colour(t)
+                );
+            }
+        }
+    }
+    draw_geometry(&mut out, &fr, arena, &[]);
+    let _ = writeln!(
+        out,
+        r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="red" stroke-dasharray="4 3"/>"#,
+        fr.px(arena.source.x_m),
+        fr.py(arena.source.y_m),
+        arena.success_radius_m * fr.scale
+    );
+    let mut states: Vec<&str> = Vec::new();
+    for p in paths {
+        for &(_, _, s) in &p.points {
+            if !states.contains(&s) {
+                states.push(s);
+            }
+        }
+    }
+    let colour_of =
+        |s: &str| PALETTE[states.iter().position(|x| *x == s).unwrap_or(0) % PALETTE.len()];
+    for p in paths {
+        for w in p.points.windows(2) {
+            let _ = writeln!(
+                out,
+                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2"/>"#,
+                fr.px(w[0].0),
+                fr.py(w[0].1),
+                fr.px(w[1].0),
+                fr.py(w[1].1),
+                colour_of(w[1].2)
+            );
+        }
+        if let Some(&(x, y, _)) = p.points.first() {
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="white" stroke="black"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+                fr.px(x),
+                fr.py(y),
+                fr.px(x) + 6.0,
+                fr.py(y) - 6.0,
+                escape(&p.label)
+            );
+        }
+    }
+    let lx = MARGIN_PX + fr.w + 20.0;
+    for (k, s) in states.iter().enumerate() {
+        let y = MARGIN_PX + 10.0 + 18.0 * k as f64;
+        let _ = writeln!(
+            out,
+            r#"<line x1="{lx:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{}" stroke-width="3"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+            lx + 20.0,
+            colour_of(s),
+            lx + 26.0,
+            y + 4.0,
+            escape(s)
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// One series of a rate chart: (x, rate, low, high) per point.
+pub struct RateSeries {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// Success rate (0..1) against a swept value, with interval bars, one line per series.
+pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> String {
+    let (w, h, m) = (560.0, 320.0, 60.0);
+    let xs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let (x0, x1) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let pad = if x1 > x0 { 0.05 * (x1 - x0) } else { 1.0 };
+    let (x0, x1) = (x0 - pad, x1 + pad);
+    let px = |x: f64| m + (x - x0) / (x1 - x0) * w;
+    let py = |y: f64| m + (1.0 - y) * h;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{m}" y="24">{}</text>"#,
+        w + 2.0 * m + 140.0,
+        h + 2.0 * m,
+        escape(title)
+    );
+    let _ = writeln!(
+        out,
+        r#"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black"/><line x1="{m}" y1="{m}" x2="{m}" y2="{:.1}" stroke="black"/>"#,
+        m + h,
+        m + w,
+        m + h,
+        m + h
+    );
+    for k in 0..=5 {
+        let y = k as f64 / 5.0;
+        let _ = writeln!(
+            out,
+            r##"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.0} %</text>"##,
+            py(y),
+            m + w,
+            py(y),
+            m - 6.0,
+            py(y) + 4.0,
+            100.0 * y
+        );
+    }
+    let mut ticks: Vec<f64> = xs.clone();
+    ticks.sort_by(f64::total_cmp);
+    ticks.dedup();
+    for x in ticks {
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{x}</text>"#,
+            px(x),
+            m + h + 18.0
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+        m + 0.5 * w,
+        m + h + 40.0,
+        escape(x_label)
+    );
+    for (k, s) in series.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        let path: Vec<String> = s
+            .points
+            .iter()
+            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
+            .collect();
+        let _ = writeln!(
+            out,
+            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
+            path.join(" ")
+        );
+        for &(x, y, lo, hi) in &s.points {
+            let _ = writeln!(
+                out,
+                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{c}"/><circle cx="{:.1}" cy="{:.1}" r="4" fill="{c}"/>"#,
+                px(x),
+                py(lo),
+                px(x),
+                py(hi),
+                px(x),
+                py(y)
+            );
+        }
+        let _ = writeln!(
+            out,
+            r#"<rect x="{:.1}" y="{:.1}" width="14" height="4" fill="{c}"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+            m + w + 16.0,
+            m + 18.0 * k as f64,
+            m + w + 36.0,
+            m + 18.0 * k as f64 + 6.0,
+            escape(&s.label)
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// One bar of a success-rate bar chart.
+pub struct RateBar {
+    pub label: String,
+    pub rate: f64,
+    pub low: f64,
+    pub high: f64,
+    /// A reference rate drawn as a marker (the paper's figure).
+    pub reference: Option<f64>,
+}
+
+/// Success rates as bars with interval whiskers and optional reference markers.
+pub fn rate_bars_svg(title: &str, bars: &[RateBar]) -> String {
+    let (w, h, m) = (80.0 * bars.len().max(1) as f64 + 40.0, 300.0, 60.0);
+    let py = |y: f64| m + (1.0 - y) * h;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="10" y="24">{}</text>"#,
+        w + 2.0 * m,
+        h + 2.0 * m + 20.0,
+        escape(title)
+    );
+    for k in 0..=5 {
+        let y = k as f64 / 5.0;
+        let _ = writeln!(
+            out,
+            r##"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.0} %</text>"##,
+            py(y),
+            m + w,
+            py(y),
+            m - 6.0,
+            py(y) + 4.0,
+            100.0 * y
+        );
+    }
+    for (k, b) in bars.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        let x = m + 30.0 + 80.0 * k as f64;
+        let _ = writeln!(
+            out,
+            r#"<rect x="{x:.1}" y="{:.1}" width="40" height="{:.1}" fill="{c}" fill-opacity="0.8"/><line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text><text x="{:.1}" y="{:.1}" text-anchor="middle">{:.0} %</text>"#,
+            py(b.rate),
+            h * b.rate,
+            x + 20.0,
+            py(b.low),
+            x + 20.0,
+            py(b.high),
+            x + 20.0,
+            m + h + 18.0,
+            escape(&b.label),
+            x + 20.0,
+            py(b.high) - 6.0,
+            100.0 * b.rate
+        );
+        if let Some(r) = b.reference {
+            let _ = writeln!(
+                out,
+                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-dasharray="3 2" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="10">paper {:.0} %</text>"#,
+                x - 6.0,
+                py(r),
+                x + 46.0,
+                py(r),
+                x + 20.0,
+                m + h + 32.0,
+                100.0 * r
+            );
+        }
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Places SVG documents side by side in one document.
+pub fn side_by_side(parts: &[String]) -> String {
+    let size = |s: &str, key: &str| -> f64 {
+        s.find(&format!("{key}=\""))
+            .and_then(|i| {
+                let rest = &s[i + key.len() + 2..];
+                rest[..rest.find('"')?].parse().ok()
+            })
+            .unwrap_or(0.0)
+    };
+    let width: f64 = parts.iter().map(|p| size(p, "width")).sum();
+    let height = parts.iter().map(|p| size(p, "height")).fold(0.0, f64::max);
+    let mut out = format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}">"#
+    );
+    out.push('\n');
+    let mut x = 0.0;
+    for p in parts {
+        let inner = p.replacen("<svg ", &format!(r#"<svg x="{x:.0}" y="0" "#), 1);
+        out.push_str(&inner);
+        x += size(p, "width");
+    }
+    out.push_str("</svg>\n");
+    out
+}
