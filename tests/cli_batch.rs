@@ -307,3 +307,50 @@ fn compare_flags_a_worse_candidate_only() {
         stderr(&o)
     );
 }
+
+#[test]
+fn sweep_names_the_best_scale_and_writes_its_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let o = run(&[
+        "sweep",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "casting",
+        "--scale",
+        "0.5,10,30",
+        "--trials",
+        "30",
+        "--seed",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rates: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(6).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rates.len(), 3);
+    // Too small a scale crawls, too large a one overshoots the plume: the best lies between.
+    assert!(rates[1] > rates[0] && rates[1] > rates[2], "{rates:?}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("best: scale 10"), "{stdout}");
+    assert!(
+        std::fs::read_to_string(out.join("sweep.svg"))
+            .unwrap()
+            .starts_with("<svg")
+    );
+    // Every point ran on the same seeds.
+    let seeds = |k: usize| {
+        std::fs::read_to_string(out.join(format!("points/p{k:03}/trials.jsonl")))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["seeds"].clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(seeds(0), seeds(2));
+}

@@ -12,6 +12,7 @@ pub mod drive;
 pub mod merge;
 pub mod plume;
 pub mod run;
+pub mod sweep;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -40,6 +41,8 @@ pub enum Command {
     Merge(merge::MergeArgs),
     /// Regression gate: is the candidate batch's success rate worse than the base's?
     Compare(compare::CompareArgs),
+    /// Sweep the displacement scale (and optionally one file parameter) on the same seeds.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Batch(args) => batch::run(args),
         Command::Merge(args) => merge::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }

@@ -15,6 +15,7 @@ use crate::util::{InputFile, derive_seed};
 pub mod batch;
 pub mod compare;
 pub mod stats;
+pub mod sweep;
 
 /// The built-in controllers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,6 +72,11 @@ pub enum SetupError {
     },
     #[error("the displacement scale must be a positive number, got {0}")]
     BadScale(f64),
+    #[error("{}: a model is only used by the gp controller, not by {controller}", path.display())]
+    ModelNotUsed {
+        controller: &'static str,
+        path: PathBuf,
+    },
 }
 
 /// The inputs of one experiment, as recorded beside its results.
@@ -111,6 +117,23 @@ impl Setup {
         controller: ControllerKind,
         scale: Option<f64>,
     ) -> Result<Setup, SetupError> {
+        Self::load_with_model(arena_path, robot_path, controller, None, scale)
+    }
+
+    /// As [`Setup::load`], with the GP model file for the GP controller.
+    pub fn load_with_model(
+        arena_path: &Path,
+        robot_path: &Path,
+        controller: ControllerKind,
+        model_path: Option<&Path>,
+        scale: Option<f64>,
+    ) -> Result<Setup, SetupError> {
+        if let Some(m) = model_path {
+            return Err(SetupError::ModelNotUsed {
+                controller: controller.as_str(),
+                path: m.to_path_buf(),
+            });
+        }
         let arena = Arena::load(arena_path)?;
         let robot = Robot::load(robot_path)?;
         let displacement_scale = scale.unwrap_or(robot.params.displacement_scale);
