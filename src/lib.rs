@@ -4,4 +4,5 @@
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
 pub mod arena;
 pub mod cli;
+pub mod gp;
 pub mod util;

@@ -1,0 +1,525 @@
+//! Fitting: the log marginal likelihood (LML) of MODELS.md section 7 with its analytic gradient
+//! in log-parameter space, and its maximisation by L-BFGS-B (the `basin` crate's port of the
+//! Fortran v3.0 code that SciPy wraps) from the initial hyperparameters and from seeded restarts.
+//!
+//! With the normalised outputs `Y` (n x 2, both outputs share the kernel: scikit-learn's
+//! multi-output convention) and `K = L L^T`, `A = K^-1 Y`:
+//!
+//! `LML = -1/2 sum_k y_k^T a_k - 2 sum_i ln L_ii - n ln(2 pi)`
+//!
+//! `dLML/dtheta_p = 1/2 tr((A A^T - 2 K^-1) dK/dtheta_p)`, with
+//! `dK/dln c = c R`, `dK/dln l_k = c R o (x_k - x_k')^2 / l_k^2`, `dK/dln s = s I`.
+use std::cell::RefCell;
+
+use basin::{BoxConstraints, CostFunction, Executor, Gradient, LbfgsState, Lbfgsb};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt;
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Mat, MatRef, Par};
+use rand::RngExt;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::kernel::{Kernel, fill_train_matrix, scale_inputs, sq_dist};
+use super::{GpError, N_OUTPUTS};
+
+/// How to fit. `Default` is scikit-learn's `GaussianProcessRegressor(kernel=C(1)*RBF(1)+White(1),
+/// alpha=1e-10, normalize_y=True, n_restarts_optimizer=0)`.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// One length scale per input (ARD) instead of one shared length scale.
+    pub ard: bool,
+    /// Extra optimiser starts drawn uniformly in log space within the bounds.
+    pub restarts: usize,
+    /// Seed of the restart starts (`ChaCha8Rng::seed_from_u64`).
+    pub seed: u64,
+    /// Standardise each output (mean 0, variance 1) before fitting.
+    pub normalize_y: bool,
+    /// Starting hyperparameters; `None` means [`Kernel::initial`].
+    pub initial: Option<Kernel>,
+    /// Bounds of every hyperparameter, natural units.
+    pub bounds: (f64, f64),
+    /// `false` keeps the initial hyperparameters (scikit-learn's `optimizer=None`).
+    pub optimize: bool,
+    /// Iteration budget per start (SciPy's default `maxiter` is 15000).
+    pub max_iter: u64,
+    /// faer parallelism of the N x N work. Use `Par::Seq` inside rayon-parallel trials.
+    pub par: Par,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            ard: false,
+            restarts: 0,
+            seed: 0,
+            normalize_y: true,
+            initial: None,
+            bounds: (1e-5, 1e5),
+            optimize: true,
+            max_iter: 15_000,
+            par: Par::Seq,
+        }
+    }
+}
+
+/// One optimiser start: where it began and what it reached.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartReport {
+    pub start_theta: Vec<f64>,
+    /// Best point the start evaluated (empty when it failed).
+    pub theta: Vec<f64>,
+    /// Its LML (`None` when the start failed).
+    pub log_marginal_likelihood: Option<f64>,
+    pub iterations: u64,
+    pub evaluations: u64,
+    /// Termination reason, or the error that ended the start.
+    pub outcome: String,
+}
+
+/// What the fit did, kept in the model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    pub restarts: usize,
+    pub seed: u64,
+    pub bounds: (f64, f64),
+    pub starts: Vec<StartReport>,
+    /// Largest jitter any LML evaluation had to add to the diagonal (0 when none).
+    pub max_jitter: f64,
+}
+
+/// Training data after validation and output normalisation.
+#[derive(Clone, Debug)]
+pub(crate) struct TrainSet {
+    pub n: usize,
+    pub d: usize,
+    /// Row-major n x d inputs.
+    pub x: Vec<f64>,
+    /// Row-major n x 2 raw outputs.
+    pub y: Vec<f64>,
+    pub y_mean: [f64; N_OUTPUTS],
+    pub y_std: [f64; N_OUTPUTS],
+    /// n x 2 normalised outputs.
+    pub yn: Mat<f64>,
+}
+
+/// Rows needed: two to estimate an output's spread, three so a fit has more data than
+/// hyperparameters of the isotropic kernel.
+pub const MIN_ROWS: usize = 3;
+
+const OUTPUT_NAMES: [&str; N_OUTPUTS] = ["dx", "dy"];
+
+impl TrainSet {
+    /// Validates shapes and values. `x` is row-major n x d, `y` row-major n x 2.
+    pub fn new(x: Vec<f64>, d: usize, y: Vec<f64>, normalize_y: bool) -> Result<Self, GpError> {
+        if d == 0 {
+            return Err(GpError::Dimension {
+                what: "input dimension",
+                found: 0,
+                expected: 1,
+            });
+        }
+        if x.len() % d != 0 {
+            return Err(GpError::Dimension {
+                what: "input values (a multiple of the input dimension)",
+                found: x.len(),
+                expected: x.len() / d * d,
+            });
+        }
+        let n = x.len() / d;
+        if y.len() != n * N_OUTPUTS {
+            return Err(GpError::Dimension {
+                what: "output values (2 per input row)",
+                found: y.len(),
+                expected: n * N_OUTPUTS,
+            });
+        }
+        if n < MIN_ROWS {
+            return Err(GpError::TooFewRows {
+                rows: n,
+                min: MIN_ROWS,
+            });
+        }
+        for (row, xr) in x.chunks_exact(d).enumerate() {
+            if let Some(k) = xr.iter().position(|v| !v.is_finite()) {
+                return Err(not_finite(row, format!("c{k}"), xr[k]));
+            }
+            let yr = &y[row * N_OUTPUTS..(row + 1) * N_OUTPUTS];
+            if let Some(k) = yr.iter().position(|v| !v.is_finite()) {
+                return Err(not_finite(row, OUTPUT_NAMES[k].into(), yr[k]));
+            }
+        }
+        let mut y_mean = [0.0; N_OUTPUTS];
+        let mut y_std = [1.0; N_OUTPUTS];
+        for k in 0..N_OUTPUTS {
+            let col = || y.iter().skip(k).step_by(N_OUTPUTS);
+            let mean = col().sum::<f64>() / n as f64;
+            let var = col().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+            // A spread at rounding level of the mean is no spread.
+            if var.sqrt() <= 1e-12 * mean.abs().max(f64::MIN_POSITIVE) || var == 0.0 {
+                return Err(GpError::ConstantOutput {
+                    column: OUTPUT_NAMES[k].into(),
+                    value: mean,
+                });
+            }
+            if normalize_y {
+                y_mean[k] = mean;
+                y_std[k] = var.sqrt();
+            }
+        }
+        let yn = Mat::from_fn(n, N_OUTPUTS, |i, k| {
+            (y[i * N_OUTPUTS + k] - y_mean[k]) / y_std[k]
+        });
+        Ok(Self {
+            n,
+            d,
+            x,
+            y,
+            y_mean,
+            y_std,
+            yn,
+        })
+    }
+}
+
+fn not_finite(row: usize, column: String, v: f64) -> GpError {
+    GpError::NotFinite {
+        path: None,
+        line: row as u64,
+        column,
+        value: v.to_string(),
+    }
+}
+
+/// Relative jitters tried, in order, when the Cholesky factorisation fails (times the mean
+/// diagonal of K). The first is none: scikit-learn's alpha = 1e-10 is always on the diagonal.
+const JITTERS: [f64; 8] = [0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4];
+
+/// Builds K for `kernel` in `k` and factors it in place (lower triangle = L), escalating the
+/// jitter when K is not numerically positive definite. Returns the jitter added.
+pub(crate) fn factor_in_place(
+    z: &[f64],
+    d: usize,
+    kernel: &Kernel,
+    k: &mut Mat<f64>,
+    par: Par,
+    stack: &mut MemStack,
+) -> Result<f64, GpError> {
+    let n = z.len() / d;
+    let mean_diag = kernel.prior_variance();
+    for rel in JITTERS {
+        let jitter = rel * mean_diag;
+        fill_train_matrix(z, d, kernel, jitter, false, k.as_mut());
+        let ok = llt::factor::cholesky_in_place(
+            k.as_mut(),
+            Default::default(),
+            par,
+            stack,
+            Default::default(),
+        );
+        if ok.is_ok() {
+            return Ok(jitter);
+        }
+    }
+    Err(GpError::NotPositiveDefinite {
+        n,
+        jitter: JITTERS[JITTERS.len() - 1] * mean_diag,
+    })
+}
+
+/// Scratch stack size for [`factor_in_place`] and the inverse at dimension `n`.
+pub(crate) fn stack_req(n: usize, par: Par) -> StackReq {
+    StackReq::any_of(&[
+        llt::factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+        llt::inverse::inverse_scratch::<f64>(n, par),
+    ])
+}
+
+/// `A = K^-1 Y` from the factor (lower triangle of `l`).
+pub(crate) fn solve_alpha(l: MatRef<'_, f64>, yn: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    let mut a = yn.to_owned();
+    solve_lower_triangular_in_place(l, a.as_mut(), par);
+    solve_upper_triangular_in_place(l.transpose(), a.as_mut(), par);
+    a
+}
+
+/// Reusable N x N buffers of the LML evaluations.
+pub(crate) struct Workspace {
+    k: Mat<f64>,
+    kinv: Mat<f64>,
+    mem: MemBuffer,
+}
+
+impl Workspace {
+    pub fn new(n: usize, par: Par) -> Self {
+        Self {
+            k: Mat::zeros(n, n),
+            kinv: Mat::zeros(n, n),
+            mem: MemBuffer::new(stack_req(n, par)),
+        }
+    }
+}
+
+/// Log marginal likelihood of `kernel` on `ts` and, when `grad` is given, its gradient with
+/// respect to `kernel.theta()`. Returns `(lml, jitter)`.
+pub(crate) fn log_marginal_likelihood(
+    ts: &TrainSet,
+    kernel: &Kernel,
+    ws: &mut Workspace,
+    par: Par,
+    grad: Option<&mut [f64]>,
+) -> Result<(f64, f64), GpError> {
+    let (n, d) = (ts.n, ts.d);
+    let inv = kernel.inverse_scales(d);
+    let z = scale_inputs(&ts.x, &inv);
+    let stack = MemStack::new(&mut ws.mem);
+    let jitter = factor_in_place(&z, d, kernel, &mut ws.k, par, stack)?;
+    let l = ws.k.as_ref();
+    let a = solve_alpha(l, ts.yn.as_ref(), par);
+    let m = N_OUTPUTS as f64;
+    let mut fit = 0.0;
+    for k in 0..N_OUTPUTS {
+        for i in 0..n {
+            fit += ts.yn[(i, k)] * a[(i, k)];
+        }
+    }
+    let log_det_half: f64 = (0..n).map(|i| l[(i, i)].ln()).sum();
+    let lml =
+        -0.5 * fit - m * log_det_half - 0.5 * m * n as f64 * (2.0 * std::f64::consts::PI).ln();
+
+    if let Some(g) = grad {
+        llt::inverse::inverse(ws.kinv.as_mut(), l, par, stack);
+        let kinv = ws.kinv.as_ref();
+        let c = kernel.constant;
+        let ard = kernel.is_ard();
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let p = g.len();
+        let mut g_len = vec![0.0; p - 2];
+        let mut g_c = 0.0;
+        let mut tr_w = 0.0;
+        for j in 0..n {
+            let zj = &z[j * d..(j + 1) * d];
+            let (a0j, a1j) = (a[(j, 0)], a[(j, 1)]);
+            // diagonal: R_jj = 1, distance 0
+            let wjj = a0j * a0j + a1j * a1j - m * kinv[(j, j)];
+            tr_w += wjj;
+            g_c += wjj * c;
+            let col = kinv.col(j);
+            for i in j + 1..n {
+                let zi = &z[i * d..(i + 1) * d];
+                // off-diagonal pairs count twice (W and dK symmetric)
+                let w = 2.0 * (a[(i, 0)] * a0j + a[(i, 1)] * a1j - m * col[i]);
+                if ard {
+                    let mut sq = 0.0;
+                    let mut diffs = [0.0; 16];
+                    for kk in 0..d {
+                        let t = (zi[kk] - zj[kk]) * (zi[kk] - zj[kk]);
+                        if kk < 16 {
+                            diffs[kk] = t;
+                        }
+                        sq += t;
+                    }
+                    let wk = w * c * (-0.5 * sq).exp();
+                    g_c += wk;
+                    if d <= 16 {
+                        for kk in 0..d {
+                            g_len[kk] += wk * diffs[kk];
+                        }
+                    } else {
+                        for kk in 0..d {
+                            g_len[kk] += wk * (zi[kk] - zj[kk]) * (zi[kk] - zj[kk]);
+                        }
+                    }
+                } else {
+                    let sq = sq_dist(zi, zj);
+                    let wk = w * c * (-0.5 * sq).exp();
+                    g_c += wk;
+                    g_len[0] += wk * sq;
+                }
+            }
+        }
+        g[0] = 0.5 * g_c;
+        for (gi, v) in g[1..p - 1].iter_mut().zip(&g_len) {
+            *gi = 0.5 * v;
+        }
+        g[p - 1] = 0.5 * kernel.noise_level * tr_w;
+    }
+    Ok((lml, jitter))
+}
+
+/// The L-BFGS-B problem: minimise `-LML(theta)` within log bounds. Keeps the best point it has
+/// evaluated, so a start that ends abnormally still yields its best hyperparameters.
+struct Objective<'a> {
+    ts: &'a TrainSet,
+    ws: &'a RefCell<Workspace>,
+    par: Par,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    best: &'a RefCell<Option<(f64, Vec<f64>)>>,
+    max_jitter: &'a RefCell<f64>,
+}
+
+impl Objective<'_> {
+    fn eval(&self, theta: &[f64], want_grad: bool) -> Result<(f64, Vec<f64>), GpError> {
+        let kernel = Kernel::from_theta(theta);
+        let mut g = vec![0.0; theta.len()];
+        let (lml, jitter) = log_marginal_likelihood(
+            self.ts,
+            &kernel,
+            &mut self.ws.borrow_mut(),
+            self.par,
+            want_grad.then_some(&mut g[..]),
+        )?;
+        {
+            let mut mj = self.max_jitter.borrow_mut();
+            *mj = mj.max(jitter);
+        }
+        if lml.is_finite() {
+            let mut best = self.best.borrow_mut();
+            if best.as_ref().is_none_or(|(b, _)| lml > *b) {
+                *best = Some((lml, theta.to_vec()));
+            }
+        }
+        g.iter_mut().for_each(|v| *v = -*v);
+        Ok((-lml, g))
+    }
+}
+
+impl CostFunction for Objective<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    type Error = GpError;
+    fn cost(&self, theta: &Vec<f64>) -> Result<f64, GpError> {
+        Ok(self.eval(theta, false)?.0)
+    }
+}
+
+impl Gradient for Objective<'_> {
+    type Gradient = Vec<f64>;
+    fn gradient(&self, theta: &Vec<f64>) -> Result<Vec<f64>, GpError> {
+        Ok(self.eval(theta, true)?.1)
+    }
+    fn cost_and_gradient(&self, theta: &Vec<f64>) -> Result<(f64, Vec<f64>), GpError> {
+        self.eval(theta, true)
+    }
+}
+
+impl BoxConstraints for Objective<'_> {
+    fn lower(&self) -> &Vec<f64> {
+        &self.lower
+    }
+    fn upper(&self) -> &Vec<f64> {
+        &self.upper
+    }
+}
+
+/// SciPy's L-BFGS-B defaults as scikit-learn calls it: `ftol = 2.22e-9`, `gtol = 1e-5`, `m = 10`.
+const FTOL: f64 = 2.220446049250313e-9;
+const PGTOL: f64 = 1e-5;
+
+/// Maximises the LML from the initial kernel and `restarts` seeded random starts; returns the
+/// best kernel, its LML and the report.
+pub(crate) fn optimise(
+    ts: &TrainSet,
+    initial: &Kernel,
+    opts: &FitOptions,
+) -> Result<(Kernel, f64, FitReport), GpError> {
+    let (lo, hi) = opts.bounds;
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
+        return Err(GpError::InvalidOption {
+            field: "bounds",
+            value: format!("{lo}..{hi}"),
+            reason: "need 0 < lower < upper, finite",
+        });
+    }
+    let p = initial.n_params();
+    let lower = vec![lo.ln(); p];
+    let upper = vec![hi.ln(); p];
+    let mut starts = vec![initial.theta()];
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    for _ in 0..opts.restarts {
+        starts.push(
+            (0..p)
+                .map(|i| rng.random_range(lower[i]..upper[i]))
+                .collect(),
+        );
+    }
+    let ws = RefCell::new(Workspace::new(ts.n, opts.par));
+    let mut reports = Vec::with_capacity(starts.len());
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    let mut max_jitter: f64 = 0.0;
+    for start in starts {
+        // the initial point is clipped into the bounds, as SciPy does
+        let x0: Vec<f64> = start
+            .iter()
+            .zip(lower.iter().zip(&upper))
+            .map(|(t, (l, u))| t.clamp(*l, *u))
+            .collect();
+        let start_best = RefCell::new(None);
+        let start_jitter = RefCell::new(0.0);
+        let problem = Objective {
+            ts,
+            ws: &ws,
+            par: opts.par,
+            lower: lower.clone(),
+            upper: upper.clone(),
+            best: &start_best,
+            max_jitter: &start_jitter,
+        };
+        let solver = Lbfgsb::new()
+            .with_absolute_projected_gradient_tolerance(PGTOL)
+            .with_relative_cost_change_tolerance(FTOL);
+        let run = Executor::new(problem, solver, LbfgsState::new(x0.clone(), 10))
+            .max_iter(opts.max_iter)
+            .run();
+        let (iterations, evaluations, outcome) = match &run {
+            Ok(r) => (r.iter(), r.cost_evals(), format!("{:?}", r.reason)),
+            Err(e) => (0, 0, format!("error: {e}")),
+        };
+        max_jitter = max_jitter.max(start_jitter.into_inner());
+        let start_best = start_best.into_inner();
+        let Some((lml, theta)) = start_best else {
+            reports.push(StartReport {
+                start_theta: x0,
+                theta: vec![],
+                log_marginal_likelihood: None,
+                iterations,
+                evaluations,
+                outcome,
+            });
+            continue;
+        };
+        reports.push(StartReport {
+            start_theta: x0,
+            theta: theta.clone(),
+            log_marginal_likelihood: Some(lml),
+            iterations,
+            evaluations,
+            outcome,
+        });
+        if best.as_ref().is_none_or(|(b, _)| lml > *b) {
+            best = Some((lml, theta));
+        }
+    }
+    let report = FitReport {
+        restarts: opts.restarts,
+        seed: opts.seed,
+        bounds: opts.bounds,
+        starts: reports,
+        max_jitter,
+    };
+    match best {
+        Some((lml, theta)) => Ok((Kernel::from_theta(&theta), lml, report)),
+        None => Err(GpError::Optimizer {
+            message: report
+                .starts
+                .iter()
+                .map(|s| s.outcome.clone())
+                .collect::<Vec<_>>()
+                .join("; "),
+        }),
+    }
+}

@@ -1,0 +1,162 @@
+//! The kernel of MODELS.md section 7: constant x RBF (isotropic or ARD) + white noise,
+//! `k(x, x') = c exp(-|(x - x') / l|^2 / 2) + s [x = x']`, with scikit-learn's `alpha = 1e-10`
+//! added to the training diagonal.
+//!
+//! Hyperparameters are optimised in log space, in scikit-learn's order:
+//! `theta = [ln c, ln l_1 (.. ln l_d with ARD), ln s]`.
+use faer::MatMut;
+use serde::{Deserialize, Serialize};
+
+use super::GpError;
+
+/// scikit-learn's `GaussianProcessRegressor(alpha=1e-10)`: added to the training diagonal only.
+pub const DIAGONAL_ALPHA: f64 = 1e-10;
+
+/// Kernel hyperparameters in natural units (of the normalised outputs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Kernel {
+    /// Signal variance `c` of the constant kernel.
+    pub constant: f64,
+    /// RBF length scales in input units (volts): one value (isotropic) or one per input (ARD).
+    pub length_scales: Vec<f64>,
+    /// White-noise variance `s`.
+    pub noise_level: f64,
+}
+
+impl Kernel {
+    /// scikit-learn's defaults: `ConstantKernel(1.0) * RBF(1.0) + WhiteKernel(1.0)`.
+    pub fn initial(input_dim: usize, ard: bool) -> Self {
+        Self {
+            constant: 1.0,
+            length_scales: vec![1.0; if ard { input_dim } else { 1 }],
+            noise_level: 1.0,
+        }
+    }
+
+    /// Number of hyperparameters (the length of [`Self::theta`]).
+    pub fn n_params(&self) -> usize {
+        self.length_scales.len() + 2
+    }
+
+    /// True with one length scale per input.
+    pub fn is_ard(&self) -> bool {
+        self.length_scales.len() > 1
+    }
+
+    /// Log-space hyperparameters `[ln c, ln l.., ln s]`.
+    pub fn theta(&self) -> Vec<f64> {
+        let mut t = Vec::with_capacity(self.n_params());
+        t.push(self.constant.ln());
+        t.extend(self.length_scales.iter().map(|l| l.ln()));
+        t.push(self.noise_level.ln());
+        t
+    }
+
+    /// Inverse of [`Self::theta`].
+    pub fn from_theta(theta: &[f64]) -> Self {
+        let p = theta.len();
+        Self {
+            constant: theta[0].exp(),
+            length_scales: theta[1..p - 1].iter().map(|t| t.exp()).collect(),
+            noise_level: theta[p - 1].exp(),
+        }
+    }
+
+    /// Checks the values are finite and positive and the length-scale count fits `input_dim`.
+    pub fn validate(&self, input_dim: usize) -> Result<(), GpError> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if !ok(self.constant) {
+            return Err(invalid("kernel.constant", self.constant));
+        }
+        if !ok(self.noise_level) {
+            return Err(invalid("kernel.noise_level", self.noise_level));
+        }
+        if let Some(&l) = self.length_scales.iter().find(|&&l| !ok(l)) {
+            return Err(invalid("kernel.length_scales", l));
+        }
+        let n = self.length_scales.len();
+        if n != 1 && n != input_dim {
+            return Err(GpError::Dimension {
+                what: "kernel length scales (1 or one per input)",
+                found: n,
+                expected: input_dim,
+            });
+        }
+        Ok(())
+    }
+
+    /// `1 / l_k` for every input dimension (the isotropic scale repeated).
+    pub(crate) fn inverse_scales(&self, input_dim: usize) -> Vec<f64> {
+        (0..input_dim)
+            .map(|k| 1.0 / self.length_scales[if self.is_ard() { k } else { 0 }])
+            .collect()
+    }
+
+    /// Prior variance of a noisy observation at any point: `k(x, x) = c + s` (what
+    /// scikit-learn's `kernel_.diag` returns; the white noise is included).
+    pub fn prior_variance(&self) -> f64 {
+        self.constant + self.noise_level
+    }
+}
+
+fn invalid(field: &'static str, v: f64) -> GpError {
+    GpError::InvalidOption {
+        field,
+        value: v.to_string(),
+        reason: "must be finite and positive",
+    }
+}
+
+/// Scales row-major inputs `x` (n x d) by the inverse length scales: `z = x / l`.
+pub(crate) fn scale_inputs(x: &[f64], inv_scales: &[f64]) -> Vec<f64> {
+    let d = inv_scales.len();
+    x.chunks_exact(d)
+        .flat_map(|row| row.iter().zip(inv_scales).map(|(v, s)| v * s))
+        .collect()
+}
+
+#[inline]
+pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// Fills the lower triangle (diagonal included) of `k` with
+/// `K = c R + (s + alpha + jitter) I`, `R_ij = exp(-|z_i - z_j|^2 / 2)`, for scaled inputs `z`.
+/// When `full` is set, the upper triangle is mirrored too.
+pub(crate) fn fill_train_matrix(
+    z: &[f64],
+    d: usize,
+    kernel: &Kernel,
+    jitter: f64,
+    full: bool,
+    mut k: MatMut<'_, f64>,
+) {
+    let n = z.len() / d;
+    let c = kernel.constant;
+    let diag = c + kernel.noise_level + DIAGONAL_ALPHA + jitter;
+    for j in 0..n {
+        let zj = &z[j * d..(j + 1) * d];
+        k[(j, j)] = diag;
+        for i in j + 1..n {
+            let v = c * (-0.5 * sq_dist(&z[i * d..(i + 1) * d], zj)).exp();
+            k[(i, j)] = v;
+        }
+    }
+    if full {
+        for j in 0..n {
+            for i in j + 1..n {
+                k[(j, i)] = k[(i, j)];
+            }
+        }
+    }
+}
+
+/// Cross-covariance `k*_i = c exp(-|z* - z_i|^2 / 2)` between one scaled query and the scaled
+/// training inputs (the white kernel contributes nothing off the training diagonal).
+#[inline]
+pub(crate) fn fill_cross(z_train: &[f64], zq: &[f64], constant: f64, out: &mut [f64]) {
+    let d = zq.len();
+    for (o, zi) in out.iter_mut().zip(z_train.chunks_exact(d)) {
+        *o = constant * (-0.5 * sq_dist(zi, zq)).exp();
+    }
+}

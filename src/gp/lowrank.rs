@@ -1,0 +1,129 @@
+//! Fast variance path (MODELS.md section 7, "low-rank variance"): the top eigenpairs of K.
+//!
+//! With `K = c R + sigma^2 I = U diag(mu) U^T` (`sigma^2 = s + alpha + jitter`,
+//! `mu_i = lambda_i + sigma^2`, `lambda_i` the eigenvalues of `c R`), the exact quadratic form is
+//! `q = k*^T K^-1 k* = sum_i (u_i . k*)^2 / mu_i`. Keeping the `m` largest eigenpairs gives
+//! `q_m = |W^T k*|^2`, `W = U_m diag(mu)^-1/2` (O(N m) per query instead of O(N^2)).
+//!
+//! Error bound (a priori, for every query): the noise-free posterior variance is non-negative, so
+//! `sum_i (u_i . k*)^2 / lambda_i <= c`, hence the dropped part
+//! `q - q_m = sum_{i>m} (u_i . k*)^2 / mu_i <= c lambda_{m+1} / (lambda_{m+1} + sigma^2)`.
+//! The fast variance is never smaller than the exact one, the exact one is at least `s`, so the
+//! relative std error is at most `(q - q_m) / (2 s)`. The rank is the smallest whose bound is at
+//! most the requested tolerance.
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{self, ComputeEigenvectors};
+use faer::linalg::matmul::matmul;
+use faer::reborrow::ReborrowMut;
+use faer::{Accum, Col, Mat, MatMut, MatRef, Par};
+
+use super::GpError;
+use super::kernel::{DIAGONAL_ALPHA, fill_train_matrix};
+use super::model::GpModel;
+
+/// Truncated eigen-decomposition of K for O(N m) variances with a guaranteed error bound.
+#[derive(Clone, Debug)]
+pub struct LowRankVariance {
+    w: Mat<f64>,
+    bound: f64,
+    tail_eigenvalue: f64,
+}
+
+impl LowRankVariance {
+    /// Eigen-decomposes the model's K (O(N^3), once) and keeps the smallest rank whose bound on
+    /// the relative std error is at most `rel_tol`.
+    pub fn new(model: &GpModel, rel_tol: f64, par: Par) -> Result<Self, GpError> {
+        if !(rel_tol.is_finite() && rel_tol > 0.0) {
+            return Err(GpError::InvalidOption {
+                field: "rel_tol",
+                value: rel_tol.to_string(),
+                reason: "must be finite and positive",
+            });
+        }
+        let n = model.ts.n;
+        let d = model.ts.d;
+        let kern = &model.kernel;
+        let mut k = Mat::zeros(n, n);
+        fill_train_matrix(&model.z_train, d, kern, model.jitter, false, k.as_mut());
+        let mut s = Col::<f64>::zeros(n);
+        let mut u = Mat::<f64>::zeros(n, n);
+        let params = Default::default();
+        let mut mem = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+            n,
+            ComputeEigenvectors::Yes,
+            par,
+            params,
+        ));
+        evd::self_adjoint_evd(
+            k.as_ref(),
+            s.as_diagonal_mut(),
+            Some(u.as_mut()),
+            par,
+            MemStack::new(&mut mem),
+            params,
+        )
+        .map_err(|e| GpError::Optimizer {
+            message: format!("eigen-decomposition of K failed: {e:?}"),
+        })?;
+        drop(k);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+        let sigma2 = kern.noise_level + DIAGONAL_ALPHA + model.jitter;
+        let c = kern.constant;
+        let bound_at = |m: usize| -> (f64, f64) {
+            if m >= n {
+                return (0.0, 0.0);
+            }
+            let lambda = (s[order[m]] - sigma2).max(0.0);
+            (
+                c * lambda / (lambda + sigma2) / (2.0 * kern.noise_level),
+                lambda,
+            )
+        };
+        let mut rank = n;
+        for m in 0..=n {
+            if bound_at(m).0 <= rel_tol {
+                rank = m;
+                break;
+            }
+        }
+        let (bound, tail_eigenvalue) = bound_at(rank);
+        let w = Mat::from_fn(n, rank, |i, j| {
+            let e = order[j];
+            u[(i, e)] / s[e].sqrt()
+        });
+        Ok(Self {
+            w,
+            bound,
+            tail_eigenvalue,
+        })
+    }
+
+    /// Number of eigenpairs kept (m).
+    pub fn rank(&self) -> usize {
+        self.w.ncols()
+    }
+
+    /// The guaranteed bound on the relative std error of any query.
+    pub fn error_bound(&self) -> f64 {
+        self.bound
+    }
+
+    /// Largest dropped eigenvalue of `c R` (normalised units).
+    pub fn tail_eigenvalue(&self) -> f64 {
+        self.tail_eigenvalue
+    }
+
+    /// `q_m = |W^T k|^2` using `proj` (m x 1) as scratch.
+    pub(crate) fn quadratic_form(&self, k: MatRef<'_, f64>, mut proj: MatMut<'_, f64>) -> f64 {
+        matmul(
+            proj.rb_mut(),
+            Accum::Replace,
+            self.w.transpose(),
+            k,
+            1.0,
+            Par::Seq,
+        );
+        proj.col(0).squared_norm_l2()
+    }
+}

@@ -1,0 +1,38 @@
+//! Gaussian-process regression engine (MODELS.md section 7): the data-driven model of the
+//! controller, fitted as the paper fitted it with scikit-learn 1.9.1, and fast enough to run
+//! inside thousands of simulated trials. Knows nothing about plumes or robots.
+//!
+//! - Kernel ([`kernel`]): constant x RBF (isotropic, or ARD) + white noise, `alpha = 1e-10` on
+//!   the training diagonal, hyperparameters in log space within bounds 1e-5..1e5.
+//! - Fit ([`fit`]): maximise the log marginal likelihood with its analytic gradient by L-BFGS-B
+//!   (`basin`, a port of the Fortran code SciPy uses, with SciPy's tolerances), from the
+//!   initial kernel plus seeded restarts uniform in log space; outputs normalised
+//!   (`normalize_y`); jitter escalation, reported, when K is not positive definite.
+//! - Two outputs (dx, dy) share **one kernel** ([`GpModel`]), as scikit-learn does for a
+//!   two-column y.
+//! - Prediction ([`GpModel::predict_with`], allocation-free with a [`PredictScratch`]):
+//!   `mu = k*^T alpha`, `var = c + s - |L^-1 k*|^2`; a batch shares one triangular solve
+//!   ([`GpModel::predict_batch`]); a low-rank variance with a guaranteed error bound
+//!   ([`LowRankVariance`]); sampling from `N(mu, sigma)` per output (paper eq. 4.5) with the
+//!   caller's RNG.
+//! - Files ([`io`]): training/query CSVs and a versioned JSON model file.
+//!
+//! Single-query prediction runs faer with `Par::Seq`, so it is safe inside rayon-parallel
+//! trials.
+mod error;
+pub mod fit;
+pub mod io;
+pub mod kernel;
+mod lowrank;
+mod model;
+#[cfg(test)]
+mod tests;
+
+pub use error::GpError;
+pub use fit::{FitOptions, FitReport, MIN_ROWS, StartReport};
+pub use kernel::{DIAGONAL_ALPHA, Kernel};
+pub use lowrank::LowRankVariance;
+pub use model::{GpModel, PredictScratch, Prediction};
+
+/// Number of outputs: dx and dy.
+pub const N_OUTPUTS: usize = 2;

@@ -1,0 +1,390 @@
+//! The fitted model and its predictions (MODELS.md section 7):
+//! `mu = k*^T alpha`, `var = k** - |L^-1 k*|^2` with `k** = c + s` (the white noise is on K's
+//! diagonal, not in k*: scikit-learn's convention), then un-normalised per output.
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::matmul;
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Accum, Mat, Par};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::fit::{self, FitOptions, FitReport, TrainSet};
+use super::kernel::{Kernel, fill_cross, scale_inputs};
+use super::lowrank::LowRankVariance;
+use super::{GpError, N_OUTPUTS};
+
+/// Mean and standard deviation of both outputs `[dx, dy]` at one input, in output units (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    pub mean: [f64; N_OUTPUTS],
+    pub std: [f64; N_OUTPUTS],
+}
+
+/// A fitted Gaussian process with two outputs (dx, dy).
+///
+/// **One shared kernel for both outputs** (scikit-learn's multi-output convention with a 2-column
+/// `y`): one set of hyperparameters maximises the sum of the two outputs' LMLs, one Cholesky
+/// factor serves both, and each output keeps its own mean/std normalisation, so the predictive
+/// std of output k is `y_std_k * sqrt(c + s - |L^-1 k*|^2)`.
+///
+/// Everything derived (scaled inputs, Cholesky factor, `alpha`) is recomputed sequentially
+/// (`Par::Seq`) from the training data and hyperparameters, both after a fit and after a load,
+/// so a loaded model predicts bit-identical values.
+#[derive(Clone, Debug)]
+pub struct GpModel {
+    pub(crate) ts: TrainSet,
+    pub(crate) kernel: Kernel,
+    pub(crate) lml: f64,
+    pub(crate) report: Option<FitReport>,
+    pub(crate) normalize_y: bool,
+    // derived
+    pub(crate) z_train: Vec<f64>,
+    pub(crate) inv_scales: Vec<f64>,
+    pub(crate) chol: Mat<f64>,
+    pub(crate) alpha: Mat<f64>,
+    pub(crate) jitter: f64,
+    pub(crate) fast: Option<LowRankVariance>,
+}
+
+/// Reusable per-caller buffers that make single-query prediction allocation-free. Create one per
+/// thread with [`GpModel::scratch`].
+#[derive(Clone, Debug)]
+pub struct PredictScratch {
+    k: Mat<f64>,
+    z: Vec<f64>,
+    proj: Mat<f64>,
+}
+
+impl GpModel {
+    /// Fits a model to row-major inputs `x` (n x d) and outputs `y` (n x 2).
+    pub fn fit(x: &[f64], d: usize, y: &[f64], opts: &FitOptions) -> Result<Self, GpError> {
+        let ts = TrainSet::new(x.to_vec(), d, y.to_vec(), opts.normalize_y)?;
+        let initial = opts
+            .initial
+            .clone()
+            .unwrap_or_else(|| Kernel::initial(d, opts.ard));
+        initial.validate(d)?;
+        let (kernel, report) = if opts.optimize {
+            let (k, _, r) = fit::optimise(&ts, &initial, opts)?;
+            (k, Some(r))
+        } else {
+            (initial, None)
+        };
+        Self::assemble(ts, kernel, report, opts.normalize_y)
+    }
+
+    /// Fits a model to rows of `D` inputs and `[dx, dy]` outputs.
+    pub fn fit_rows<const D: usize>(
+        x: &[[f64; D]],
+        y: &[[f64; N_OUTPUTS]],
+        opts: &FitOptions,
+    ) -> Result<Self, GpError> {
+        Self::fit(x.as_flattened(), D, y.as_flattened(), opts)
+    }
+
+    /// Builds the model at given hyperparameters (no optimisation).
+    pub(crate) fn assemble(
+        ts: TrainSet,
+        kernel: Kernel,
+        report: Option<FitReport>,
+        normalize_y: bool,
+    ) -> Result<Self, GpError> {
+        kernel.validate(ts.d)?;
+        let par = Par::Seq;
+        let inv_scales = kernel.inverse_scales(ts.d);
+        let z_train = scale_inputs(&ts.x, &inv_scales);
+        let mut chol = Mat::zeros(ts.n, ts.n);
+        let mut mem = MemBuffer::new(fit::stack_req(ts.n, par));
+        let jitter = fit::factor_in_place(
+            &z_train,
+            ts.d,
+            &kernel,
+            &mut chol,
+            par,
+            MemStack::new(&mut mem),
+        )?;
+        // zero the strictly upper part so the factor is a clean lower-triangular matrix
+        for j in 1..ts.n {
+            for i in 0..j {
+                chol[(i, j)] = 0.0;
+            }
+        }
+        let alpha = fit::solve_alpha(chol.as_ref(), ts.yn.as_ref(), par);
+        let mut model = Self {
+            ts,
+            kernel,
+            lml: f64::NAN,
+            report,
+            normalize_y,
+            z_train,
+            inv_scales,
+            chol,
+            alpha,
+            jitter,
+            fast: None,
+        };
+        model.lml = model.lml_from_factor();
+        Ok(model)
+    }
+
+    /// LML of the model's own factor: `-1/2 sum_k y_k^T a_k - 2 sum ln L_ii - n ln(2 pi)`.
+    fn lml_from_factor(&self) -> f64 {
+        let n = self.ts.n;
+        let mut fit = 0.0;
+        for o in 0..N_OUTPUTS {
+            for i in 0..n {
+                fit += self.ts.yn[(i, o)] * self.alpha[(i, o)];
+            }
+        }
+        let half_log_det: f64 = (0..n).map(|i| self.chol[(i, i)].ln()).sum();
+        let m = N_OUTPUTS as f64;
+        -0.5 * fit - m * half_log_det - 0.5 * m * n as f64 * (2.0 * std::f64::consts::PI).ln()
+    }
+
+    /// Input dimension d.
+    pub fn input_dim(&self) -> usize {
+        self.ts.d
+    }
+    /// Number of training rows N.
+    pub fn n_train(&self) -> usize {
+        self.ts.n
+    }
+    /// Fitted (or given) hyperparameters.
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+    /// LML at the model's hyperparameters (normalised outputs, as scikit-learn reports it).
+    pub fn log_marginal_likelihood(&self) -> f64 {
+        self.lml
+    }
+    /// What the optimiser did (`None` when the hyperparameters were given).
+    pub fn fit_report(&self) -> Option<&FitReport> {
+        self.report.as_ref()
+    }
+    /// Jitter added to the diagonal of the model's K (0 unless K was not positive definite).
+    pub fn jitter(&self) -> f64 {
+        self.jitter
+    }
+    /// Output normalisation `(mean, std)` per output.
+    pub fn normalisation(&self) -> ([f64; N_OUTPUTS], [f64; N_OUTPUTS]) {
+        (self.ts.y_mean, self.ts.y_std)
+    }
+
+    /// LML and its gradient with respect to log hyperparameters `theta` on this model's training
+    /// data (scikit-learn's `log_marginal_likelihood(theta, eval_gradient=True)`).
+    pub fn log_marginal_likelihood_at(
+        &self,
+        theta: &[f64],
+        par: Par,
+    ) -> Result<(f64, Vec<f64>), GpError> {
+        if theta.len() != self.kernel.n_params() || theta.iter().any(|t| !t.is_finite()) {
+            return Err(GpError::InvalidOption {
+                field: "theta",
+                value: format!("{theta:?}"),
+                reason: "need one finite log value per hyperparameter",
+            });
+        }
+        let mut ws = fit::Workspace::new(self.ts.n, par);
+        let mut g = vec![0.0; theta.len()];
+        let (lml, _) = fit::log_marginal_likelihood(
+            &self.ts,
+            &Kernel::from_theta(theta),
+            &mut ws,
+            par,
+            Some(&mut g),
+        )?;
+        Ok((lml, g))
+    }
+
+    /// Buffers for allocation-free [`Self::predict_with`] and friends.
+    pub fn scratch(&self) -> PredictScratch {
+        PredictScratch {
+            k: Mat::zeros(self.ts.n, 1),
+            z: vec![0.0; self.ts.d],
+            proj: Mat::zeros(self.fast.as_ref().map_or(0, |f| f.rank()), 1),
+        }
+    }
+
+    fn check_query(&self, x: &[f64]) -> Result<(), GpError> {
+        if x.len() != self.ts.d {
+            return Err(GpError::Dimension {
+                what: "query inputs",
+                found: x.len(),
+                expected: self.ts.d,
+            });
+        }
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(GpError::NotFinite {
+                path: None,
+                line: 0,
+                column: format!("c{k}"),
+                value: x[k].to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Fills `scratch.k` with k* and returns the normalised means.
+    fn cross_and_mean(&self, x: &[f64], s: &mut PredictScratch) -> [f64; N_OUTPUTS] {
+        for ((z, v), i) in s.z.iter_mut().zip(x).zip(&self.inv_scales) {
+            *z = v * i;
+        }
+        let k =
+            s.k.col_mut(0)
+                .try_as_col_major_mut()
+                .unwrap()
+                .as_slice_mut();
+        fill_cross(&self.z_train, &s.z, self.kernel.constant, k);
+        let mut mean = [0.0; N_OUTPUTS];
+        for (o, m) in mean.iter_mut().enumerate() {
+            let a = self.alpha.col(o).try_as_col_major().unwrap().as_slice();
+            *m = k.iter().zip(a).map(|(p, q)| p * q).sum();
+        }
+        mean
+    }
+
+    fn finish(&self, mean_n: [f64; N_OUTPUTS], var_n: f64) -> Prediction {
+        // scikit-learn clips negative variances (rounding) to zero
+        let sd = var_n.max(0.0).sqrt();
+        let mut p = Prediction {
+            mean: [0.0; N_OUTPUTS],
+            std: [0.0; N_OUTPUTS],
+        };
+        for o in 0..N_OUTPUTS {
+            p.mean[o] = self.ts.y_std[o] * mean_n[o] + self.ts.y_mean[o];
+            p.std[o] = self.ts.y_std[o] * sd;
+        }
+        p
+    }
+
+    /// Exact mean and std at one input, without allocating (O(N^2): streams the factor once).
+    pub fn predict_with(
+        &self,
+        x: &[f64],
+        scratch: &mut PredictScratch,
+    ) -> Result<Prediction, GpError> {
+        self.check_query(x)?;
+        let mean = self.cross_and_mean(x, scratch);
+        solve_lower_triangular_in_place(self.chol.as_ref(), scratch.k.as_mut(), Par::Seq);
+        let q = scratch.k.col(0).squared_norm_l2();
+        Ok(self.finish(mean, self.kernel.prior_variance() - q))
+    }
+
+    /// Exact mean and std at one input (allocates a scratch; prefer [`Self::predict_with`]).
+    pub fn predict(&self, x: &[f64]) -> Result<Prediction, GpError> {
+        self.predict_with(x, &mut self.scratch())
+    }
+
+    /// Mean and std using the low-rank variance of [`Self::prepare_fast_variance`] (O(N m));
+    /// the exact variance when it has not been prepared. The mean is always exact.
+    pub fn predict_fast_with(
+        &self,
+        x: &[f64],
+        scratch: &mut PredictScratch,
+    ) -> Result<Prediction, GpError> {
+        let Some(fast) = &self.fast else {
+            return self.predict_with(x, scratch);
+        };
+        self.check_query(x)?;
+        if scratch.proj.nrows() != fast.rank() {
+            scratch.proj = Mat::zeros(fast.rank(), 1);
+        }
+        let mean = self.cross_and_mean(x, scratch);
+        let q = fast.quadratic_form(scratch.k.as_ref(), scratch.proj.as_mut());
+        Ok(self.finish(mean, self.kernel.prior_variance() - q))
+    }
+
+    /// Prepares the fast variance path: the eigenpairs of K truncated at the smallest rank whose
+    /// a-priori bound on the relative std error is at most `rel_tol` (see [`LowRankVariance`]).
+    pub fn prepare_fast_variance(&mut self, rel_tol: f64, par: Par) -> Result<(), GpError> {
+        self.fast = Some(LowRankVariance::new(self, rel_tol, par)?);
+        Ok(())
+    }
+
+    /// The prepared fast variance path, if any.
+    pub fn fast_variance(&self) -> Option<&LowRankVariance> {
+        self.fast.as_ref()
+    }
+
+    /// Exact predictions for a batch of row-major inputs (b x d): one matrix product for the
+    /// means and one triangular solve with b right-hand sides for the variances.
+    pub fn predict_batch(&self, x: &[f64], par: Par) -> Result<Vec<Prediction>, GpError> {
+        let d = self.ts.d;
+        if x.len() % d != 0 {
+            return Err(GpError::Dimension {
+                what: "batch inputs (a multiple of the input dimension)",
+                found: x.len(),
+                expected: x.len() / d * d,
+            });
+        }
+        for row in x.chunks_exact(d) {
+            self.check_query(row)?;
+        }
+        let b = x.len() / d;
+        let zq = scale_inputs(x, &self.inv_scales);
+        let n = self.ts.n;
+        // K*^T: n x b, one column per query
+        let mut kt = Mat::<f64>::zeros(n, b);
+        for j in 0..b {
+            let col = kt.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut();
+            fill_cross(
+                &self.z_train,
+                &zq[j * d..(j + 1) * d],
+                self.kernel.constant,
+                col,
+            );
+        }
+        let mut means = Mat::<f64>::zeros(b, N_OUTPUTS);
+        matmul(
+            means.as_mut(),
+            Accum::Replace,
+            kt.transpose(),
+            self.alpha.as_ref(),
+            1.0,
+            par,
+        );
+        solve_lower_triangular_in_place(self.chol.as_ref(), kt.as_mut(), par);
+        let prior = self.kernel.prior_variance();
+        Ok((0..b)
+            .map(|j| {
+                let q = kt.col(j).squared_norm_l2();
+                self.finish([means[(j, 0)], means[(j, 1)]], prior - q)
+            })
+            .collect())
+    }
+
+    /// Draws `[dx, dy]`, each from its own `N(mu, sigma)` (paper eq. 4.5), with the caller's RNG.
+    /// Uses the fast variance path when prepared.
+    pub fn sample_with<R: Rng + ?Sized>(
+        &self,
+        x: &[f64],
+        scratch: &mut PredictScratch,
+        rng: &mut R,
+    ) -> Result<[f64; N_OUTPUTS], GpError> {
+        let p = self.predict_fast_with(x, scratch)?;
+        let mut out = [0.0; N_OUTPUTS];
+        for o in 0..N_OUTPUTS {
+            let e: f64 = StandardNormal.sample(rng);
+            out[o] = p.mean[o] + p.std[o] * e;
+        }
+        Ok(out)
+    }
+
+    /// [`Self::sample_with`] with a fresh scratch.
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        x: &[f64],
+        rng: &mut R,
+    ) -> Result<[f64; N_OUTPUTS], GpError> {
+        self.sample_with(x, &mut self.scratch(), rng)
+    }
+
+    /// Training inputs, row-major N x d.
+    pub fn train_inputs(&self) -> &[f64] {
+        &self.ts.x
+    }
+    /// Training outputs, row-major N x 2.
+    pub fn train_outputs(&self) -> &[f64] {
+        &self.ts.y
+    }
+}
