@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod gp;
+
 #[derive(Debug, Parser)]
 #[command(name = "cpt-arena", version, about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller")]
 pub struct Cli {
@@ -14,9 +16,14 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Gaussian-process regression: fit and predict.
+    Gp(gp::GpArgs),
+}
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    match cli.command {}
+    match cli.command {
+        Command::Gp(args) => gp::run(args),
+    }
 }
