@@ -23,7 +23,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::kernel::{Kernel, fill_train_matrix, scale_inputs, sq_dist};
+use super::kernel::{Kernel, fill_train_matrix, map_columns, packed_offset, scale_inputs, sq_dist};
 use super::{GpError, N_OUTPUTS};
 
 /// How to fit. `Default` is scikit-learn's `GaussianProcessRegressor(kernel=C(1)*RBF(1)+White(1),
@@ -205,6 +205,7 @@ pub(crate) fn factor_in_place(
     d: usize,
     kernel: &Kernel,
     k: &mut Mat<f64>,
+    mut r_packed: Option<&mut [f64]>,
     par: Par,
     stack: &mut MemStack,
 ) -> Result<f64, GpError> {
@@ -212,7 +213,16 @@ pub(crate) fn factor_in_place(
     let mean_diag = kernel.prior_variance();
     for rel in JITTERS {
         let jitter = rel * mean_diag;
-        fill_train_matrix(z, d, kernel, jitter, false, k.as_mut());
+        fill_train_matrix(
+            z,
+            d,
+            kernel,
+            jitter,
+            false,
+            k.as_mut(),
+            r_packed.as_deref_mut(),
+            par,
+        );
         let ok = llt::factor::cholesky_in_place(
             k.as_mut(),
             Default::default(),
@@ -250,6 +260,8 @@ pub(crate) fn solve_alpha(l: MatRef<'_, f64>, yn: MatRef<'_, f64>, par: Par) -> 
 pub(crate) struct Workspace {
     k: Mat<f64>,
     kinv: Mat<f64>,
+    /// `c R_ij`, i > j, packed by columns (for the gradient)
+    r: Vec<f64>,
     mem: MemBuffer,
 }
 
@@ -258,6 +270,7 @@ impl Workspace {
         Self {
             k: Mat::zeros(n, n),
             kinv: Mat::zeros(n, n),
+            r: vec![0.0; n * n.saturating_sub(1) / 2],
             mem: MemBuffer::new(stack_req(n, par)),
         }
     }
@@ -276,7 +289,7 @@ pub(crate) fn log_marginal_likelihood(
     let inv = kernel.inverse_scales(d);
     let z = scale_inputs(&ts.x, &inv);
     let stack = MemStack::new(&mut ws.mem);
-    let jitter = factor_in_place(&z, d, kernel, &mut ws.k, par, stack)?;
+    let jitter = factor_in_place(&z, d, kernel, &mut ws.k, Some(&mut ws.r), par, stack)?;
     let l = ws.k.as_ref();
     let a = solve_alpha(l, ts.yn.as_ref(), par);
     let m = N_OUTPUTS as f64;
@@ -293,59 +306,49 @@ pub(crate) fn log_marginal_likelihood(
     if let Some(g) = grad {
         llt::inverse::inverse(ws.kinv.as_mut(), l, par, stack);
         let kinv = ws.kinv.as_ref();
+        let r = &ws.r;
         let c = kernel.constant;
         let ard = kernel.is_ard();
-        g.iter_mut().for_each(|v| *v = 0.0);
-        let p = g.len();
-        let mut g_len = vec![0.0; p - 2];
-        let mut g_c = 0.0;
-        let mut tr_w = 0.0;
-        for j in 0..n {
+        let n_len = g.len() - 2;
+        // per column j: [d/dln c, d/dln l_1.., trace of W], over the pairs i >= j
+        let partial = |j: usize| -> Vec<f64> {
+            let mut acc = vec![0.0; n_len + 2];
             let zj = &z[j * d..(j + 1) * d];
             let (a0j, a1j) = (a[(j, 0)], a[(j, 1)]);
+            let col = kinv.col(j).try_as_col_major().unwrap().as_slice();
+            let rj = &r[packed_offset(n, j)..packed_offset(n, j) + (n - 1 - j)];
             // diagonal: R_jj = 1, distance 0
-            let wjj = a0j * a0j + a1j * a1j - m * kinv[(j, j)];
-            tr_w += wjj;
-            g_c += wjj * c;
-            let col = kinv.col(j);
-            for i in j + 1..n {
+            let wjj = a0j * a0j + a1j * a1j - m * col[j];
+            acc[n_len + 1] = wjj;
+            acc[0] = wjj * c;
+            for (t, i) in (j + 1..n).enumerate() {
                 let zi = &z[i * d..(i + 1) * d];
                 // off-diagonal pairs count twice (W and dK symmetric)
                 let w = 2.0 * (a[(i, 0)] * a0j + a[(i, 1)] * a1j - m * col[i]);
+                let wk = w * rj[t];
+                acc[0] += wk;
                 if ard {
-                    let mut sq = 0.0;
-                    let mut diffs = [0.0; 16];
                     for kk in 0..d {
-                        let t = (zi[kk] - zj[kk]) * (zi[kk] - zj[kk]);
-                        if kk < 16 {
-                            diffs[kk] = t;
-                        }
-                        sq += t;
-                    }
-                    let wk = w * c * (-0.5 * sq).exp();
-                    g_c += wk;
-                    if d <= 16 {
-                        for kk in 0..d {
-                            g_len[kk] += wk * diffs[kk];
-                        }
-                    } else {
-                        for kk in 0..d {
-                            g_len[kk] += wk * (zi[kk] - zj[kk]) * (zi[kk] - zj[kk]);
-                        }
+                        let dz = zi[kk] - zj[kk];
+                        acc[1 + kk] += wk * dz * dz;
                     }
                 } else {
-                    let sq = sq_dist(zi, zj);
-                    let wk = w * c * (-0.5 * sq).exp();
-                    g_c += wk;
-                    g_len[0] += wk * sq;
+                    acc[1] += wk * sq_dist(zi, zj);
                 }
             }
+            acc
+        };
+        let parts = map_columns(n, par, partial);
+        let mut tot = vec![0.0; n_len + 2];
+        for p in &parts {
+            for (t, v) in tot.iter_mut().zip(p) {
+                *t += v;
+            }
         }
-        g[0] = 0.5 * g_c;
-        for (gi, v) in g[1..p - 1].iter_mut().zip(&g_len) {
-            *gi = 0.5 * v;
+        for (gi, t) in g[..n_len + 1].iter_mut().zip(&tot) {
+            *gi = 0.5 * t;
         }
-        g[p - 1] = 0.5 * kernel.noise_level * tr_w;
+        g[n_len + 1] = 0.5 * kernel.noise_level * tot[n_len + 1];
     }
     Ok((lml, jitter))
 }

@@ -4,7 +4,9 @@
 //!
 //! Hyperparameters are optimised in log space, in scikit-learn's order:
 //! `theta = [ln c, ln l_1 (.. ln l_d with ARD), ln s]`.
-use faer::MatMut;
+use faer::reborrow::ReborrowMut;
+use faer::{MatMut, Par};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::GpError;
@@ -120,9 +122,31 @@ pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
+/// Offset of column `j`'s strictly-lower entries in a packed n x n lower triangle
+/// (column-major, diagonal excluded).
+#[inline]
+pub(crate) fn packed_offset(n: usize, j: usize) -> usize {
+    j * (n - 1) - j * j.saturating_sub(1) / 2
+}
+
+/// Runs `f(j)` for every column `j < n`, in parallel when `par` says so, and returns the results
+/// in column order (so reductions over them do not depend on the thread count).
+pub(crate) fn map_columns<T: Send>(
+    n: usize,
+    par: Par,
+    f: impl Fn(usize) -> T + Sync + Send,
+) -> Vec<T> {
+    match par {
+        Par::Seq => (0..n).map(f).collect(),
+        #[allow(unreachable_patterns)]
+        _ => (0..n).into_par_iter().map(f).collect(),
+    }
+}
+
 /// Fills the lower triangle (diagonal included) of `k` with
-/// `K = c R + (s + alpha + jitter) I`, `R_ij = exp(-|z_i - z_j|^2 / 2)`, for scaled inputs `z`.
-/// When `full` is set, the upper triangle is mirrored too.
+/// `K = c R + (s + alpha + jitter) I`, `R_ij = exp(-|z_i - z_j|^2 / 2)`, for scaled inputs `z`;
+/// when `r_packed` is given, also stores `c R_ij` (i > j) there, packed by columns, for the
+/// gradient. With `full`, the upper triangle is mirrored too.
 pub(crate) fn fill_train_matrix(
     z: &[f64],
     d: usize,
@@ -130,16 +154,49 @@ pub(crate) fn fill_train_matrix(
     jitter: f64,
     full: bool,
     mut k: MatMut<'_, f64>,
+    r_packed: Option<&mut [f64]>,
+    par: Par,
 ) {
     let n = z.len() / d;
     let c = kernel.constant;
     let diag = c + kernel.noise_level + DIAGONAL_ALPHA + jitter;
-    for j in 0..n {
+    let fill_col = |j: usize, col: &mut [f64], packed: Option<&mut [f64]>| {
         let zj = &z[j * d..(j + 1) * d];
-        k[(j, j)] = diag;
+        col[j] = diag;
         for i in j + 1..n {
-            let v = c * (-0.5 * sq_dist(&z[i * d..(i + 1) * d], zj)).exp();
-            k[(i, j)] = v;
+            col[i] = c * (-0.5 * sq_dist(&z[i * d..(i + 1) * d], zj)).exp();
+        }
+        if let Some(p) = packed {
+            p.copy_from_slice(&col[j + 1..]);
+        }
+    };
+    // split the packed triangle into per-column slices
+    let mut packed_cols: Vec<Option<&mut [f64]>> = Vec::with_capacity(n);
+    match r_packed {
+        Some(mut rest) => {
+            for j in 0..n {
+                let (head, tail) = rest.split_at_mut(n - 1 - j);
+                packed_cols.push(Some(head));
+                rest = tail;
+            }
+        }
+        None => packed_cols.resize_with(n, || None),
+    }
+    match par {
+        Par::Seq => {
+            for ((j, col), p) in k.rb_mut().col_iter_mut().enumerate().zip(packed_cols) {
+                fill_col(j, col.try_as_col_major_mut().unwrap().as_slice_mut(), p);
+            }
+        }
+        #[allow(unreachable_patterns)]
+        _ => {
+            k.rb_mut()
+                .par_col_iter_mut()
+                .zip(packed_cols.into_par_iter())
+                .enumerate()
+                .for_each(|(j, (col, p))| {
+                    fill_col(j, col.try_as_col_major_mut().unwrap().as_slice_mut(), p)
+                });
         }
     }
     if full {

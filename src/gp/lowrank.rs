@@ -44,7 +44,16 @@ impl LowRankVariance {
         let d = model.ts.d;
         let kern = &model.kernel;
         let mut k = Mat::zeros(n, n);
-        fill_train_matrix(&model.z_train, d, kern, model.jitter, false, k.as_mut());
+        fill_train_matrix(
+            &model.z_train,
+            d,
+            kern,
+            model.jitter,
+            false,
+            k.as_mut(),
+            None,
+            par,
+        );
         let mut s = Col::<f64>::zeros(n);
         let mut u = Mat::<f64>::zeros(n, n);
         let params = Default::default();

@@ -100,6 +100,7 @@ impl GpModel {
             ts.d,
             &kernel,
             &mut chol,
+            None,
             par,
             MemStack::new(&mut mem),
         )?;

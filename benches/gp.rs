@@ -1,0 +1,119 @@
+//! GP engine timings against scikit-learn 1.9.1 on the same machine and data
+//! (`tests/fixtures/gp/sklearn_timings.json`, made by `make_fixtures.py --timings`).
+//!
+//! `cargo bench --bench gp` (all N) or `cargo bench --bench gp -- 500 1000` (chosen N).
+//! Prints, per N: fit time, single exact prediction with std, the fast (low-rank) prediction
+//! with its measured error, and a batch of 1000 with std, each with the ratio
+//! sklearn time / our time (> 1: we are faster).
+use std::path::Path;
+use std::time::Instant;
+
+use cpt_arena::gp::{FitOptions, GpModel, io};
+use faer::Par;
+
+fn main() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gp");
+    let sk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sklearn_timings.json")).unwrap())
+            .unwrap();
+    let (x, d, y) = io::read_training_csv(&dir.join("bench_train.csv")).unwrap();
+    let q = io::read_inputs_csv(&dir.join("bench_query.csv"), d).unwrap();
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sizes = if args.is_empty() {
+        vec![500, 1000, 2000, 4000]
+    } else {
+        args
+    };
+    println!(
+        "{:>5} | {:>22} | {:>9} | {:>24} | {:>26} | {:>18} | {:>6} {:>9} {:>8}",
+        "N",
+        "fit s (sk/ours)",
+        "dLML",
+        "single exact us (sk/ours)",
+        "single fast us (sk/ours)",
+        "batch1000 ms (sk/ours)",
+        "rank",
+        "max rel e",
+        "prep s"
+    );
+    for n in sizes {
+        let Some(s) = sk["runs"].as_array().unwrap().iter().find(|r| r["n"] == n) else {
+            eprintln!("no sklearn timing for N = {n}");
+            continue;
+        };
+        let f = |k: &str| s[k].as_f64().unwrap();
+        // GP_BENCH_SEQ=1: fit with Par::Seq (compare with faer's rayon parallelism)
+        let fit_par = if std::env::var_os("GP_BENCH_SEQ").is_some() {
+            Par::Seq
+        } else {
+            Par::rayon(0)
+        };
+        let opts = FitOptions {
+            par: fit_par,
+            ..FitOptions::default()
+        };
+        let t0 = Instant::now();
+        let mut model = GpModel::fit(&x[..n * d], d, &y[..n * 2], &opts).unwrap();
+        let fit_s = t0.elapsed().as_secs_f64();
+        let d_lml = model.log_marginal_likelihood() - f("lml");
+        let evals: u64 = model
+            .fit_report()
+            .unwrap()
+            .starts
+            .iter()
+            .map(|s| s.evaluations)
+            .sum();
+        eprintln!(
+            "N = {n}: fit {fit_s:.2} s, {evals} LML evaluations ({:.3} s each)",
+            fit_s / evals as f64
+        );
+
+        let mut scratch = model.scratch();
+        let reps = if n <= 2000 { 200 } else { 50 };
+        let t0 = Instant::now();
+        for row in q.chunks_exact(d).take(reps) {
+            std::hint::black_box(model.predict_with(row, &mut scratch).unwrap());
+        }
+        let single_s = t0.elapsed().as_secs_f64() / reps as f64;
+
+        let t0 = Instant::now();
+        let exact = model.predict_batch(&q, Par::rayon(0)).unwrap();
+        let batch_s = t0.elapsed().as_secs_f64();
+
+        let t0 = Instant::now();
+        model.prepare_fast_variance(1e-3, Par::rayon(0)).unwrap();
+        let prep_s = t0.elapsed().as_secs_f64();
+        let mut scratch = model.scratch();
+        let t0 = Instant::now();
+        let fast: Vec<_> = q
+            .chunks_exact(d)
+            .map(|row| model.predict_fast_with(row, &mut scratch).unwrap())
+            .collect();
+        let fast_s = t0.elapsed().as_secs_f64() / fast.len() as f64;
+        let max_err = exact
+            .iter()
+            .zip(&fast)
+            .flat_map(|(e, a)| (0..2).map(move |o| (a.std[o] / e.std[o] - 1.0).abs()))
+            .fold(0.0, f64::max);
+        let rank = model.fast_variance().unwrap().rank();
+        let sk_single = f("single_predict_std_s");
+        println!(
+            "{n:>5} | {:>7.2} / {:>6.2} = {:>5.1}x | {d_lml:>+9.1e} | {:>7.0} / {:>6.0} = {:>5.1}x | {:>7.0} / {:>6.1} = {:>6.1}x | {:>5.0} / {:>4.0} = {:>4.1}x | {rank:>6} {max_err:>9.1e} {prep_s:>8.2}",
+            f("fit_s"),
+            fit_s,
+            f("fit_s") / fit_s,
+            sk_single * 1e6,
+            single_s * 1e6,
+            sk_single / single_s,
+            sk_single * 1e6,
+            fast_s * 1e6,
+            sk_single / fast_s,
+            f("batch1000_predict_std_s") * 1e3,
+            batch_s * 1e3,
+            f("batch1000_predict_std_s") / batch_s,
+        );
+    }
+}
