@@ -28,17 +28,27 @@ fn main() {
         args
     };
     println!(
-        "{:>5} | {:>22} | {:>9} | {:>24} | {:>26} | {:>18} | {:>6} {:>9} {:>8}",
+        "{:>5} | {:>22} | {:>9} | {:>24} | {:>26} | {:>18} | {:>13} {:>9} {:>8}",
         "N",
         "fit s (sk/ours)",
         "dLML",
         "single exact us (sk/ours)",
         "single fast us (sk/ours)",
         "batch1000 ms (sk/ours)",
-        "rank",
+        "rank avg/max",
         "max rel e",
         "prep s"
     );
+    // the machine's matrix-multiply speed, for the batch (a triangular solve: N^2 b flops)
+    let gemm_gflops = {
+        let a = faer::Mat::<f64>::from_fn(2000, 2000, |i, j| ((i * 7 + j * 3) % 11) as f64);
+        let b = faer::Mat::<f64>::from_fn(2000, 1000, |i, j| ((i + j) % 5) as f64);
+        let t0 = Instant::now();
+        let c = &a * &b;
+        std::hint::black_box(&c);
+        2.0 * 2000.0 * 2000.0 * 1000.0 / t0.elapsed().as_secs_f64() / 1e9
+    };
+    println!("machine: faer GEMM 2000x2000 * 2000x1000 at {gemm_gflops:.0} GFLOP/s");
     for n in sizes {
         let Some(s) = sk["runs"].as_array().unwrap().iter().find(|r| r["n"] == n) else {
             eprintln!("no sklearn timing for N = {n}");
@@ -82,15 +92,24 @@ fn main() {
         let t0 = Instant::now();
         let exact = model.predict_batch(&q, Par::rayon(0)).unwrap();
         let batch_s = t0.elapsed().as_secs_f64();
+        eprintln!(
+            "N = {n}: batch of 1000 at {:.0} GFLOP/s (triangular solve N^2 b flops; GEMM {gemm_gflops:.0})",
+            (n * n * 1000) as f64 / batch_s / 1e9
+        );
 
         let t0 = Instant::now();
         model.prepare_fast_variance(1e-3, Par::rayon(0)).unwrap();
         let prep_s = t0.elapsed().as_secs_f64();
         let mut scratch = model.scratch();
         let t0 = Instant::now();
+        let mut ranks = 0usize;
         let fast: Vec<_> = q
             .chunks_exact(d)
-            .map(|row| model.predict_fast_with(row, &mut scratch).unwrap())
+            .map(|row| {
+                let p = model.predict_fast_with(row, &mut scratch).unwrap();
+                ranks += scratch.last_fast_rank();
+                p
+            })
             .collect();
         let fast_s = t0.elapsed().as_secs_f64() / fast.len() as f64;
         let max_err = exact
@@ -98,10 +117,14 @@ fn main() {
             .zip(&fast)
             .flat_map(|(e, a)| (0..2).map(move |o| (a.std[o] / e.std[o] - 1.0).abs()))
             .fold(0.0, f64::max);
-        let rank = model.fast_variance().unwrap().rank();
+        let rank = format!(
+            "{}/{}",
+            ranks / fast.len(),
+            model.fast_variance().unwrap().rank()
+        );
         let sk_single = f("single_predict_std_s");
         println!(
-            "{n:>5} | {:>7.2} / {:>6.2} = {:>5.1}x | {d_lml:>+9.1e} | {:>7.0} / {:>6.0} = {:>5.1}x | {:>7.0} / {:>6.1} = {:>6.1}x | {:>5.0} / {:>4.0} = {:>4.1}x | {rank:>6} {max_err:>9.1e} {prep_s:>8.2}",
+            "{n:>5} | {:>7.2} / {:>6.2} = {:>5.1}x | {d_lml:>+9.1e} | {:>7.0} / {:>6.0} = {:>5.1}x | {:>7.0} / {:>6.1} = {:>6.1}x | {:>5.0} / {:>4.0} = {:>4.1}x | {rank:>13} {max_err:>9.1e} {prep_s:>8.2}",
             f("fit_s"),
             fit_s,
             f("fit_s") / fit_s,

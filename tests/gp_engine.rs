@@ -308,3 +308,41 @@ fn sampling_follows_the_predictive_distribution_and_the_callers_rng() {
         );
     }
 }
+
+/// The fast variance path on the benchmark data: the std error against the exact std, over 1000
+/// held-out queries and 200 training inputs, stays within the guaranteed bound (1e-3 relative),
+/// the fast std is never below the exact one, and the mean is the exact mean.
+#[test]
+fn fast_variance_error_is_measured_and_bounded() {
+    let (x, d, y) = io::read_training_csv(&fixture("bench_train.csv")).unwrap();
+    let q = io::read_inputs_csv(&fixture("bench_query.csv"), d).unwrap();
+    let n = 800;
+    let mut m = GpModel::fit(&x[..n * d], d, &y[..2 * n], &FitOptions::default()).unwrap();
+    m.prepare_fast_variance(1e-3, Par::Seq).unwrap();
+    let fast = m.fast_variance().unwrap();
+    assert!(fast.error_bound() <= 1e-3 && fast.rank() < n);
+    let mut s = m.scratch();
+    let mut worst: f64 = 0.0;
+    let mut ranks = 0;
+    let queries: Vec<&[f64]> = q
+        .chunks_exact(d)
+        .chain(x.chunks_exact(d).take(200))
+        .collect();
+    for row in &queries {
+        let e = m.predict_with(row, &mut s).unwrap();
+        let f = m.predict_fast_with(row, &mut s).unwrap();
+        ranks += s.last_fast_rank();
+        assert_eq!(e.mean, f.mean);
+        for o in 0..2 {
+            let r = f.std[o] / e.std[o] - 1.0;
+            assert!(r > -1e-9, "fast std below exact by {r:e}");
+            worst = worst.max(r);
+        }
+    }
+    eprintln!(
+        "N = {n}: max relative std error {worst:.2e} (bound 1e-3), mean rank {} of {}",
+        ranks / queries.len(),
+        fast.rank()
+    );
+    assert!(worst <= 1e-3, "{worst:e}");
+}

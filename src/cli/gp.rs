@@ -85,13 +85,13 @@ fn fit(a: FitArgs) -> anyhow::Result<ExitCode> {
         "log_marginal_likelihood = {:?}",
         model.log_marginal_likelihood()
     );
-    if let Some(r) = model.fit_report() {
-        if r.max_jitter > 0.0 {
-            println!(
-                "note: K was not positive definite at some trial hyperparameters; jitter up to {:e} was added",
-                r.max_jitter
-            );
-        }
+    if let Some(r) = model.fit_report()
+        && r.max_jitter > 0.0
+    {
+        println!(
+            "note: K was not positive definite at some trial hyperparameters; jitter up to {:e} was added",
+            r.max_jitter
+        );
     }
     if model.jitter() > 0.0 {
         println!(

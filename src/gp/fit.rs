@@ -122,7 +122,7 @@ impl TrainSet {
                 expected: 1,
             });
         }
-        if x.len() % d != 0 {
+        if !x.len().is_multiple_of(d) {
             return Err(GpError::Dimension {
                 what: "input values (a multiple of the input dimension)",
                 found: x.len(),

@@ -147,6 +147,7 @@ pub(crate) fn map_columns<T: Send>(
 /// `K = c R + (s + alpha + jitter) I`, `R_ij = exp(-|z_i - z_j|^2 / 2)`, for scaled inputs `z`;
 /// when `r_packed` is given, also stores `c R_ij` (i > j) there, packed by columns, for the
 /// gradient. With `full`, the upper triangle is mirrored too.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn fill_train_matrix(
     z: &[f64],
     d: usize,

@@ -9,8 +9,16 @@
 //! `sum_i (u_i . k*)^2 / lambda_i <= c`, hence the dropped part
 //! `q - q_m = sum_{i>m} (u_i . k*)^2 / mu_i <= c lambda_{m+1} / (lambda_{m+1} + sigma^2)`.
 //! The fast variance is never smaller than the exact one, the exact one is at least `s`, so the
-//! relative std error is at most `(q - q_m) / (2 s)`. The rank is the smallest whose bound is at
-//! most the requested tolerance.
+//! relative std error is at most `(q - q_m) / (2 s)`. The stored rank `m_max` is the smallest
+//! whose bound is at most the requested tolerance for every query.
+//!
+//! Per query, the rank adapts: eigenpairs are taken in blocks of [`BLOCK`], and after each block
+//! two bounds on the rest are evaluated from what has been computed,
+//! `(c - sum_{i<=m} (u_i . k*)^2 / lambda_i) lambda_{m+1} / (lambda_{m+1} + sigma^2)` (the same
+//! inequality with the head removed) and `(|k*|^2 - sum_{i<=m} (u_i . k*)^2) / mu_min`; the query
+//! stops as soon as the smaller one guarantees the tolerance against a lower bound of the exact
+//! variance. Far from the data (small k*) or close to it (head carries the mass), few blocks
+//! suffice. Should rounding ever leave the bound unmet at `m_max`, the exact path answers.
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{self, ComputeEigenvectors};
 use faer::linalg::matmul::matmul;
@@ -25,9 +33,22 @@ use super::model::GpModel;
 #[derive(Clone, Debug)]
 pub struct LowRankVariance {
     w: Mat<f64>,
+    /// `mu_i` of the kept columns and one more (the first dropped)
+    mu: Vec<f64>,
+    /// `lambda_i = max(mu_i - sigma^2, 0)`, same indexing as `mu`
+    lambda: Vec<f64>,
+    mu_min: f64,
+    constant: f64,
+    noise: f64,
+    sigma2: f64,
+    prior: f64,
+    tol: f64,
     bound: f64,
     tail_eigenvalue: f64,
 }
+
+/// Eigenpairs per step of the adaptive rank.
+pub const BLOCK: usize = 16;
 
 impl LowRankVariance {
     /// Eigen-decomposes the model's K (O(N^3), once) and keeps the smallest rank whose bound on
@@ -101,8 +122,22 @@ impl LowRankVariance {
             let e = order[j];
             u[(i, e)] / s[e].sqrt()
         });
+        let mu: Vec<f64> = (0..=rank)
+            .map(|j| if j < n { s[order[j]] } else { sigma2 })
+            .collect();
+        let lambda = mu.iter().map(|m| (m - sigma2).max(0.0)).collect();
+        // smallest eigenvalue of K; K is positive definite (it has a Cholesky factor)
+        let mu_min = s[order[n - 1]].max(f64::MIN_POSITIVE);
         Ok(Self {
             w,
+            mu,
+            lambda,
+            mu_min,
+            constant: c,
+            noise: kern.noise_level,
+            sigma2,
+            prior: kern.prior_variance(),
+            tol: rel_tol,
             bound,
             tail_eigenvalue,
         })
@@ -123,16 +158,50 @@ impl LowRankVariance {
         self.tail_eigenvalue
     }
 
-    /// `q_m = |W^T k|^2` using `proj` (m x 1) as scratch.
-    pub(crate) fn quadratic_form(&self, k: MatRef<'_, f64>, mut proj: MatMut<'_, f64>) -> f64 {
-        matmul(
-            proj.rb_mut(),
-            Accum::Replace,
-            self.w.transpose(),
-            k,
-            1.0,
-            Par::Seq,
-        );
-        proj.col(0).squared_norm_l2()
+    /// Adaptive `q_m = |W_m^T k|^2` (see the module docs), using `proj` (m_max x 1) as scratch.
+    /// Returns `(q_m, m)`, or `None` when the bound is not met at `m_max` (use the exact path).
+    pub(crate) fn quadratic_form(
+        &self,
+        k: MatRef<'_, f64>,
+        mut proj: MatMut<'_, f64>,
+    ) -> Option<(f64, usize)> {
+        let m_max = self.w.ncols();
+        let kk = k.col(0).squared_norm_l2();
+        let (mut q, mut head, mut energy) = (0.0, 0.0, 0.0);
+        let mut b = 0;
+        loop {
+            let e = (b + BLOCK).min(m_max);
+            if e > b {
+                let mut pb = proj.rb_mut().subrows_mut(b, e - b);
+                matmul(
+                    pb.rb_mut(),
+                    Accum::Replace,
+                    self.w.subcols(b, e - b).transpose(),
+                    k,
+                    1.0,
+                    Par::Seq,
+                );
+                for i in b..e {
+                    let p2 = pb[(i - b, 0)] * pb[(i - b, 0)];
+                    q += p2;
+                    energy += p2 * self.mu[i];
+                    if self.lambda[i] > 0.0 {
+                        head += p2 * self.mu[i] / self.lambda[i];
+                    }
+                }
+            }
+            let next = self.lambda[e];
+            let by_mass = (self.constant - head).max(0.0) * next / (next + self.sigma2);
+            let by_energy = (kk - energy).max(0.0) / self.mu_min;
+            let rest = by_mass.min(by_energy);
+            let var_lower = (self.prior - q - rest).max(self.noise);
+            if rest <= 2.0 * self.tol * var_lower {
+                return Some((q, e));
+            }
+            if e >= m_max {
+                return None;
+            }
+            b = e;
+        }
     }
 }

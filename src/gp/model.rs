@@ -53,6 +53,14 @@ pub struct PredictScratch {
     k: Mat<f64>,
     z: Vec<f64>,
     proj: Mat<f64>,
+    last_rank: usize,
+}
+
+impl PredictScratch {
+    /// Eigenpairs the last fast prediction used (0: it took the exact path).
+    pub fn last_fast_rank(&self) -> usize {
+        self.last_rank
+    }
 }
 
 impl GpModel {
@@ -203,6 +211,7 @@ impl GpModel {
             k: Mat::zeros(self.ts.n, 1),
             z: vec![0.0; self.ts.d],
             proj: Mat::zeros(self.fast.as_ref().map_or(0, |f| f.rank()), 1),
+            last_rank: 0,
         }
     }
 
@@ -247,15 +256,10 @@ impl GpModel {
     fn finish(&self, mean_n: [f64; N_OUTPUTS], var_n: f64) -> Prediction {
         // scikit-learn clips negative variances (rounding) to zero
         let sd = var_n.max(0.0).sqrt();
-        let mut p = Prediction {
-            mean: [0.0; N_OUTPUTS],
-            std: [0.0; N_OUTPUTS],
-        };
-        for o in 0..N_OUTPUTS {
-            p.mean[o] = self.ts.y_std[o] * mean_n[o] + self.ts.y_mean[o];
-            p.std[o] = self.ts.y_std[o] * sd;
+        Prediction {
+            mean: std::array::from_fn(|o| self.ts.y_std[o] * mean_n[o] + self.ts.y_mean[o]),
+            std: std::array::from_fn(|o| self.ts.y_std[o] * sd),
         }
-        p
     }
 
     /// Exact mean and std at one input, without allocating (O(N^2): streams the factor once).
@@ -291,12 +295,24 @@ impl GpModel {
             scratch.proj = Mat::zeros(fast.rank(), 1);
         }
         let mean = self.cross_and_mean(x, scratch);
-        let q = fast.quadratic_form(scratch.k.as_ref(), scratch.proj.as_mut());
-        Ok(self.finish(mean, self.kernel.prior_variance() - q))
+        match fast.quadratic_form(scratch.k.as_ref(), scratch.proj.as_mut()) {
+            Some((q, rank)) => {
+                scratch.last_rank = rank;
+                Ok(self.finish(mean, self.kernel.prior_variance() - q))
+            }
+            None => {
+                scratch.last_rank = 0;
+                solve_lower_triangular_in_place(self.chol.as_ref(), scratch.k.as_mut(), Par::Seq);
+                let q = scratch.k.col(0).squared_norm_l2();
+                Ok(self.finish(mean, self.kernel.prior_variance() - q))
+            }
+        }
     }
 
     /// Prepares the fast variance path: the eigenpairs of K truncated at the smallest rank whose
-    /// a-priori bound on the relative std error is at most `rel_tol` (see [`LowRankVariance`]).
+    /// a-priori bound on the relative std error is at most `rel_tol`, used with a per-query
+    /// adaptive rank (see [`LowRankVariance`]). The fast std is never below the exact one and at
+    /// most `rel_tol` (relative) above it.
     pub fn prepare_fast_variance(&mut self, rel_tol: f64, par: Par) -> Result<(), GpError> {
         self.fast = Some(LowRankVariance::new(self, rel_tol, par)?);
         Ok(())
@@ -311,7 +327,7 @@ impl GpModel {
     /// means and one triangular solve with b right-hand sides for the variances.
     pub fn predict_batch(&self, x: &[f64], par: Par) -> Result<Vec<Prediction>, GpError> {
         let d = self.ts.d;
-        if x.len() % d != 0 {
+        if !x.len().is_multiple_of(d) {
             return Err(GpError::Dimension {
                 what: "batch inputs (a multiple of the input dimension)",
                 found: x.len(),
@@ -363,12 +379,10 @@ impl GpModel {
         rng: &mut R,
     ) -> Result<[f64; N_OUTPUTS], GpError> {
         let p = self.predict_fast_with(x, scratch)?;
-        let mut out = [0.0; N_OUTPUTS];
-        for o in 0..N_OUTPUTS {
+        Ok(std::array::from_fn(|o| {
             let e: f64 = StandardNormal.sample(rng);
-            out[o] = p.mean[o] + p.std[o] * e;
-        }
-        Ok(out)
+            p.mean[o] + p.std[o] * e
+        }))
     }
 
     /// [`Self::sample_with`] with a fresh scratch.
