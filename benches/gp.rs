@@ -11,6 +11,10 @@ use std::time::Instant;
 use cpt_arena::gp::{FitOptions, GpModel, io};
 use faer::Par;
 
+fn best_of(k: usize, mut f: impl FnMut() -> f64) -> f64 {
+    (0..k).map(|_| f()).fold(f64::INFINITY, f64::min)
+}
+
 fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gp");
     let sk: serde_json::Value =
@@ -43,10 +47,12 @@ fn main() {
     let gemm_gflops = {
         let a = faer::Mat::<f64>::from_fn(2000, 2000, |i, j| ((i * 7 + j * 3) % 11) as f64);
         let b = faer::Mat::<f64>::from_fn(2000, 1000, |i, j| ((i + j) % 5) as f64);
-        let t0 = Instant::now();
-        let c = &a * &b;
-        std::hint::black_box(&c);
-        2.0 * 2000.0 * 2000.0 * 1000.0 / t0.elapsed().as_secs_f64() / 1e9
+        let s = best_of(3, || {
+            let t0 = Instant::now();
+            std::hint::black_box(&a * &b);
+            t0.elapsed().as_secs_f64()
+        });
+        2.0 * 2000.0 * 2000.0 * 1000.0 / s / 1e9
     };
     println!("machine: faer GEMM 2000x2000 * 2000x1000 at {gemm_gflops:.0} GFLOP/s");
     for n in sizes {
@@ -81,17 +87,23 @@ fn main() {
             fit_s / evals as f64
         );
 
+        // prediction timings: best of 3 rounds (the machine is shared)
         let mut scratch = model.scratch();
         let reps = if n <= 2000 { 200 } else { 50 };
-        let t0 = Instant::now();
-        for row in q.chunks_exact(d).take(reps) {
-            std::hint::black_box(model.predict_with(row, &mut scratch).unwrap());
-        }
-        let single_s = t0.elapsed().as_secs_f64() / reps as f64;
+        let single_s = best_of(3, || {
+            let t0 = Instant::now();
+            for row in q.chunks_exact(d).take(reps) {
+                std::hint::black_box(model.predict_with(row, &mut scratch).unwrap());
+            }
+            t0.elapsed().as_secs_f64() / reps as f64
+        });
 
-        let t0 = Instant::now();
-        let exact = model.predict_batch(&q, Par::rayon(0)).unwrap();
-        let batch_s = t0.elapsed().as_secs_f64();
+        let mut exact = Vec::new();
+        let batch_s = best_of(3, || {
+            let t0 = Instant::now();
+            exact = model.predict_batch(&q, Par::rayon(0)).unwrap();
+            t0.elapsed().as_secs_f64()
+        });
         eprintln!(
             "N = {n}: batch of 1000 at {:.0} GFLOP/s (triangular solve N^2 b flops; GEMM {gemm_gflops:.0})",
             (n * n * 1000) as f64 / batch_s / 1e9
@@ -101,17 +113,21 @@ fn main() {
         model.prepare_fast_variance(1e-3, Par::rayon(0)).unwrap();
         let prep_s = t0.elapsed().as_secs_f64();
         let mut scratch = model.scratch();
-        let t0 = Instant::now();
         let mut ranks = 0usize;
-        let fast: Vec<_> = q
-            .chunks_exact(d)
-            .map(|row| {
-                let p = model.predict_fast_with(row, &mut scratch).unwrap();
-                ranks += scratch.last_fast_rank();
-                p
-            })
-            .collect();
-        let fast_s = t0.elapsed().as_secs_f64() / fast.len() as f64;
+        let mut fast = Vec::new();
+        let fast_s = best_of(3, || {
+            ranks = 0;
+            let t0 = Instant::now();
+            fast = q
+                .chunks_exact(d)
+                .map(|row| {
+                    let p = model.predict_fast_with(row, &mut scratch).unwrap();
+                    ranks += scratch.last_fast_rank();
+                    p
+                })
+                .collect();
+            t0.elapsed().as_secs_f64() / fast.len() as f64
+        });
         let max_err = exact
             .iter()
             .zip(&fast)

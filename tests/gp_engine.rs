@@ -346,3 +346,27 @@ fn fast_variance_error_is_measured_and_bounded() {
     );
     assert!(worst <= 1e-3, "{worst:e}");
 }
+
+/// Trials run in parallel with rayon share one model (`Sync`), each with its own scratch and
+/// RNG stream; results do not depend on the thread that computed them.
+#[test]
+fn parallel_trials_share_one_model_and_get_sequential_results() {
+    use rayon::prelude::*;
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<GpModel>();
+    let (x, d, y) = small();
+    let mut m = GpModel::fit(&x, d, &y, &FitOptions::default()).unwrap();
+    m.prepare_fast_variance(1e-3, Par::Seq).unwrap();
+    let q = io::read_inputs_csv(&fixture("small_query.csv"), 4).unwrap();
+    let trial = |t: u64| -> Vec<u64> {
+        let mut s = m.scratch();
+        let mut rng = ChaCha8Rng::seed_from_u64(t);
+        q.chunks_exact(d)
+            .flat_map(|row| m.sample_with(row, &mut s, &mut rng).unwrap())
+            .map(f64::to_bits)
+            .collect()
+    };
+    let seq: Vec<_> = (0..16).map(trial).collect();
+    let par: Vec<_> = (0..16).into_par_iter().map(trial).collect();
+    assert_eq!(seq, par);
+}
