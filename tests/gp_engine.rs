@@ -171,6 +171,7 @@ fn bad_queries_are_errors_not_panics() {
         Err(GpError::NotFinite { .. })
     ));
     assert!(m.predict_batch(&[1.0; 7], Par::Seq).is_err());
+    assert!(m.predict_batch(&[], Par::rayon(0)).unwrap().is_empty());
     assert!(m.log_marginal_likelihood_at(&[0.0], Par::Seq).is_err());
 }
 

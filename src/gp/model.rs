@@ -7,6 +7,7 @@ use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Accum, Mat, Par};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 
 use super::fit::{self, FitOptions, FitReport, TrainSet};
 use super::kernel::{Kernel, fill_cross, scale_inputs};
@@ -342,14 +343,18 @@ impl GpModel {
         let n = self.ts.n;
         // K*^T: n x b, one column per query
         let mut kt = Mat::<f64>::zeros(n, b);
-        for j in 0..b {
-            let col = kt.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut();
-            fill_cross(
-                &self.z_train,
-                &zq[j * d..(j + 1) * d],
-                self.kernel.constant,
-                col,
-            );
+        let fill = |j: usize, col: faer::ColMut<'_, f64>| {
+            let col = col.try_as_col_major_mut().unwrap().as_slice_mut();
+            let zj = &zq[j * d..(j + 1) * d];
+            fill_cross(&self.z_train, zj, self.kernel.constant, col);
+        };
+        match par {
+            Par::Seq => kt.col_iter_mut().enumerate().for_each(|(j, c)| fill(j, c)),
+            #[allow(unreachable_patterns)]
+            _ => kt
+                .par_col_iter_mut()
+                .enumerate()
+                .for_each(|(j, c)| fill(j, c)),
         }
         let mut means = Mat::<f64>::zeros(b, N_OUTPUTS);
         matmul(
