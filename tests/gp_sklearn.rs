@@ -140,3 +140,32 @@ fn optimum_on_300_benchmark_rows_is_at_least_as_good_as_sklearn() {
         "LML {got} < sklearn {want}"
     );
 }
+
+/// Slow (about 10 s): the optimum at N = 500, 1000, 2000 of the benchmark data against the LML
+/// scikit-learn reached in its timing runs. `cargo test --test gp_sklearn -- --ignored`
+#[test]
+#[ignore]
+fn optimum_on_benchmark_sizes_is_at_least_as_good_as_sklearn() {
+    let t: Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("sklearn_timings.json")).unwrap())
+            .unwrap();
+    let (x, d, y) = io::read_training_csv(&fixture("bench_train.csv")).unwrap();
+    for run in t["runs"].as_array().unwrap() {
+        let n = run["n"].as_u64().unwrap() as usize;
+        if n > 2000 {
+            continue;
+        }
+        let opts = FitOptions {
+            par: Par::rayon(0),
+            ..FitOptions::default()
+        };
+        let model = GpModel::fit(&x[..n * d], d, &y[..n * 2], &opts).unwrap();
+        let want = run["lml"].as_f64().unwrap();
+        let got = model.log_marginal_likelihood();
+        eprintln!("N = {n}: LML {got} (sklearn {want})");
+        assert!(
+            got >= want - 1e-7 * want.abs(),
+            "N = {n}: LML {got} < sklearn {want}"
+        );
+    }
+}

@@ -19,6 +19,29 @@
 //!
 //! Single-query prediction runs faer with `Par::Seq`, so it is safe inside rayon-parallel
 //! trials.
+//!
+//! ```
+//! use cpt_arena::gp::{FitOptions, GpModel};
+//! use rand::SeedableRng;
+//!
+//! // inputs: four lagged sensor voltages; outputs: displacement [dx, dy] in metres
+//! let x: Vec<[f64; 4]> = (0..40).map(|i| {
+//!     let v = 1.0 + (i as f64 * 0.3).sin();
+//!     [v, v * 0.9, v * 0.8, v * 0.7]
+//! }).collect();
+//! let y: Vec<[f64; 2]> = x.iter().map(|r| [0.01 * r[0], -0.02 * (r[0] - r[3])]).collect();
+//! let mut model = GpModel::fit_rows(&x, &y, &FitOptions { restarts: 2, ..Default::default() })?;
+//! let p = model.predict(&[1.2, 1.1, 1.0, 0.9])?;
+//! assert!(p.std[0] > 0.0 && p.std[1] > 0.0);
+//!
+//! // in a trial: one scratch and one RNG stream per trial, fast variance prepared once
+//! model.prepare_fast_variance(1e-3, faer::Par::Seq)?;
+//! let mut scratch = model.scratch();
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+//! let [dx, dy] = model.sample_with(&[1.2, 1.1, 1.0, 0.9], &mut scratch, &mut rng)?;
+//! assert!(dx.is_finite() && dy.is_finite());
+//! # Ok::<(), cpt_arena::gp::GpError>(())
+//! ```
 mod error;
 pub mod fit;
 pub mod io;
