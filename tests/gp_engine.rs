@@ -122,7 +122,7 @@ fn duplicated_rows_are_kept_and_fit() {
     // an exact duplicate of rows at the lowest noise bound: still positive definite
     let opts = FitOptions {
         optimize: false,
-        initial: Some(Kernel::from_theta(&[0.0, 0.0, (1e-5f64).ln()])),
+        initial: Some(Kernel::from_theta(&[0.0, 0.0, (1e-5f64).ln()]).unwrap()),
         ..FitOptions::default()
     };
     let m = GpModel::fit(&x, d, &y, &opts).unwrap();
@@ -143,11 +143,9 @@ fn jitter_escalation_reports_what_it_added() {
     let (x, d, y) = small();
     let opts = FitOptions {
         optimize: false,
-        initial: Some(Kernel::from_theta(&[
-            (1e12f64).ln(),
-            (1e5f64).ln(),
-            (1e-10f64).ln(),
-        ])),
+        initial: Some(
+            Kernel::from_theta(&[(1e12f64).ln(), (1e5f64).ln(), (1e-10f64).ln()]).unwrap(),
+        ),
         ..FitOptions::default()
     };
     let m = GpModel::fit(&x, d, &y, &opts).unwrap();
@@ -173,6 +171,8 @@ fn bad_queries_are_errors_not_panics() {
     assert!(m.predict_batch(&[1.0; 7], Par::Seq).is_err());
     assert!(m.predict_batch(&[], Par::rayon(0)).unwrap().is_empty());
     assert!(m.log_marginal_likelihood_at(&[0.0], Par::Seq).is_err());
+    assert!(Kernel::from_theta(&[0.0, 1.0]).is_err());
+    assert!(Kernel::from_theta(&[0.0, f64::NAN, 1.0]).is_err());
 }
 
 #[test]

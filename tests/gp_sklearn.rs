@@ -29,7 +29,7 @@ fn small_model(theta: &[f64]) -> GpModel {
     let (x, d, y) = io::read_training_csv(&fixture("small_train.csv")).unwrap();
     let opts = FitOptions {
         optimize: false,
-        initial: Some(Kernel::from_theta(theta)),
+        initial: Some(Kernel::from_theta(theta).unwrap()),
         ..FitOptions::default()
     };
     GpModel::fit(&x, d, &y, &opts).unwrap()

@@ -367,7 +367,7 @@ struct Objective<'a> {
 
 impl Objective<'_> {
     fn eval(&self, theta: &[f64], want_grad: bool) -> Result<(f64, Vec<f64>), GpError> {
-        let kernel = Kernel::from_theta(theta);
+        let kernel = Kernel::from_theta_unchecked(theta);
         let mut g = vec![0.0; theta.len()];
         let (lml, jitter) = log_marginal_likelihood(
             self.ts,
@@ -515,7 +515,7 @@ pub(crate) fn optimise(
         max_jitter,
     };
     match best {
-        Some((lml, theta)) => Ok((Kernel::from_theta(&theta), lml, report)),
+        Some((lml, theta)) => Ok((Kernel::from_theta_unchecked(&theta), lml, report)),
         None => Err(GpError::Optimizer {
             message: report
                 .starts

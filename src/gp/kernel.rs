@@ -54,8 +54,20 @@ impl Kernel {
         t
     }
 
-    /// Inverse of [`Self::theta`].
-    pub fn from_theta(theta: &[f64]) -> Self {
+    /// Inverse of [`Self::theta`]: `[ln c, ln l.., ln s]`, at least three finite values.
+    pub fn from_theta(theta: &[f64]) -> Result<Self, GpError> {
+        if theta.len() < 3 || theta.iter().any(|t| !t.is_finite()) {
+            return Err(GpError::InvalidOption {
+                field: "theta",
+                value: format!("{theta:?}"),
+                reason: "need finite [ln c, ln l (one or one per input), ln s]",
+            });
+        }
+        Ok(Self::from_theta_unchecked(theta))
+    }
+
+    /// [`Self::from_theta`] for a vector known to be well formed (the optimiser's iterates).
+    pub(crate) fn from_theta_unchecked(theta: &[f64]) -> Self {
         let p = theta.len();
         Self {
             constant: theta[0].exp(),

@@ -198,7 +198,7 @@ impl GpModel {
         let mut g = vec![0.0; theta.len()];
         let (lml, _) = fit::log_marginal_likelihood(
             &self.ts,
-            &Kernel::from_theta(theta),
+            &Kernel::from_theta_unchecked(theta),
             &mut ws,
             par,
             Some(&mut g),

@@ -35,7 +35,7 @@ fn fixed(x: &[f64], d: usize, y: &[f64], k: Kernel) -> GpModel {
 #[test]
 fn theta_round_trips_through_kernel() {
     let t = vec![0.3, -0.2, 1.0, -4.0];
-    let k = Kernel::from_theta(&t);
+    let k = Kernel::from_theta(&t).unwrap();
     assert_eq!(k.length_scales.len(), 2);
     for (a, b) in k.theta().iter().zip(&t) {
         assert!((a - b).abs() < 1e-15);
@@ -47,7 +47,7 @@ fn analytic_gradient_matches_central_differences() {
     let d = 3;
     let (x, y) = data(40, d, 3);
     for theta in [vec![0.2, -0.3, -2.0], vec![-0.5, 0.1, 0.4, -0.6, -3.0]] {
-        let model = fixed(&x, d, &y, Kernel::from_theta(&theta));
+        let model = fixed(&x, d, &y, Kernel::from_theta(&theta).unwrap());
         let (_, g) = model.log_marginal_likelihood_at(&theta, Par::Seq).unwrap();
         for p in 0..theta.len() {
             let h = 1e-5;
@@ -71,7 +71,7 @@ fn analytic_gradient_matches_central_differences() {
 fn low_rank_variance_respects_its_bound() {
     let d = 4;
     let (x, y) = data(300, d, 5);
-    let mut model = fixed(&x, d, &y, Kernel::from_theta(&[0.5, 0.8, -2.5]));
+    let mut model = fixed(&x, d, &y, Kernel::from_theta(&[0.5, 0.8, -2.5]).unwrap());
     model.prepare_fast_variance(1e-3, Par::Seq).unwrap();
     let fast = model.fast_variance().unwrap();
     assert!(fast.rank() < 300, "rank {}", fast.rank());
