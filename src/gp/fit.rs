@@ -21,6 +21,7 @@ use faer::{Mat, MatRef, Par};
 use rand::RngExt;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::kernel::{Kernel, fill_train_matrix, map_columns, packed_offset, scale_inputs, sq_dist};
@@ -450,62 +451,36 @@ pub(crate) fn optimise(
                 .collect(),
         );
     }
-    let ws = RefCell::new(Workspace::new(ts.n, opts.par));
-    let mut reports = Vec::with_capacity(starts.len());
+    // Restarts are independent: with a parallel `par`, run them side by side, each sequential
+    // inside (coarse-grained parallelism scales better than parallel N x N kernels on few
+    // cores). Results are collected in start order, so the outcome does not depend on timing.
+    let bounds = (&lower[..], &upper[..]);
+    let runs: Vec<(StartReport, f64)> = if !matches!(opts.par, Par::Seq) && starts.len() > 1 {
+        starts
+            .into_par_iter()
+            .map(|start| {
+                let ws = RefCell::new(Workspace::new(ts.n, Par::Seq));
+                run_start(ts, &start, bounds, opts.max_iter, Par::Seq, &ws)
+            })
+            .collect()
+    } else {
+        let ws = RefCell::new(Workspace::new(ts.n, opts.par));
+        starts
+            .iter()
+            .map(|start| run_start(ts, start, bounds, opts.max_iter, opts.par, &ws))
+            .collect()
+    };
+    let mut reports = Vec::with_capacity(runs.len());
     let mut best: Option<(f64, Vec<f64>)> = None;
     let mut max_jitter: f64 = 0.0;
-    for start in starts {
-        // the initial point is clipped into the bounds, as SciPy does
-        let x0: Vec<f64> = start
-            .iter()
-            .zip(lower.iter().zip(&upper))
-            .map(|(t, (l, u))| t.clamp(*l, *u))
-            .collect();
-        let start_best = RefCell::new(None);
-        let start_jitter = RefCell::new(0.0);
-        let problem = Objective {
-            ts,
-            ws: &ws,
-            par: opts.par,
-            lower: lower.clone(),
-            upper: upper.clone(),
-            best: &start_best,
-            max_jitter: &start_jitter,
-        };
-        let solver = Lbfgsb::new()
-            .with_absolute_projected_gradient_tolerance(PGTOL)
-            .with_relative_cost_change_tolerance(FTOL);
-        let run = Executor::new(problem, solver, LbfgsState::new(x0.clone(), 10))
-            .max_iter(opts.max_iter)
-            .run();
-        let (iterations, evaluations, outcome) = match &run {
-            Ok(r) => (r.iter(), r.cost_evals(), format!("{:?}", r.reason)),
-            Err(e) => (0, 0, format!("error: {e}")),
-        };
-        max_jitter = max_jitter.max(start_jitter.into_inner());
-        let start_best = start_best.into_inner();
-        let Some((lml, theta)) = start_best else {
-            reports.push(StartReport {
-                start_theta: x0,
-                theta: vec![],
-                log_marginal_likelihood: None,
-                iterations,
-                evaluations,
-                outcome,
-            });
-            continue;
-        };
-        reports.push(StartReport {
-            start_theta: x0,
-            theta: theta.clone(),
-            log_marginal_likelihood: Some(lml),
-            iterations,
-            evaluations,
-            outcome,
-        });
-        if best.as_ref().is_none_or(|(b, _)| lml > *b) {
-            best = Some((lml, theta));
+    for (report, jitter) in runs {
+        max_jitter = max_jitter.max(jitter);
+        if let Some(lml) = report.log_marginal_likelihood
+            && best.as_ref().is_none_or(|(b, _)| lml > *b)
+        {
+            best = Some((lml, report.theta.clone()));
         }
+        reports.push(report);
     }
     let report = FitReport {
         restarts: opts.restarts,
@@ -525,4 +500,55 @@ pub(crate) fn optimise(
                 .join("; "),
         }),
     }
+}
+
+/// One L-BFGS-B run from `start` (clipped into the bounds, as SciPy does). Returns its report
+/// and the largest jitter its evaluations needed.
+fn run_start(
+    ts: &TrainSet,
+    start: &[f64],
+    (lower, upper): (&[f64], &[f64]),
+    max_iter: u64,
+    par: Par,
+    ws: &RefCell<Workspace>,
+) -> (StartReport, f64) {
+    let x0: Vec<f64> = start
+        .iter()
+        .zip(lower.iter().zip(upper))
+        .map(|(t, (l, u))| t.clamp(*l, *u))
+        .collect();
+    let start_best = RefCell::new(None);
+    let start_jitter = RefCell::new(0.0);
+    let problem = Objective {
+        ts,
+        ws,
+        par,
+        lower: lower.to_vec(),
+        upper: upper.to_vec(),
+        best: &start_best,
+        max_jitter: &start_jitter,
+    };
+    let solver = Lbfgsb::new()
+        .with_absolute_projected_gradient_tolerance(PGTOL)
+        .with_relative_cost_change_tolerance(FTOL);
+    let run = Executor::new(problem, solver, LbfgsState::new(x0.clone(), 10))
+        .max_iter(max_iter)
+        .run();
+    let (iterations, evaluations, outcome) = match &run {
+        Ok(r) => (r.iter(), r.cost_evals(), format!("{:?}", r.reason)),
+        Err(e) => (0, 0, format!("error: {e}")),
+    };
+    let (theta, lml) = match start_best.into_inner() {
+        Some((lml, theta)) => (theta, Some(lml)),
+        None => (vec![], None),
+    };
+    let report = StartReport {
+        start_theta: x0,
+        theta,
+        log_marginal_likelihood: lml,
+        iterations,
+        evaluations,
+        outcome,
+    };
+    (report, start_jitter.into_inner())
 }
