@@ -371,3 +371,40 @@ fn parallel_trials_share_one_model_and_get_sequential_results() {
     let par: Vec<_> = (0..16).into_par_iter().map(trial).collect();
     assert_eq!(seq, par);
 }
+
+/// The input dimension is general: a two-input training file fits, saves and loads, and the
+/// matrix and row-array entry points give the same model.
+#[test]
+fn input_dimension_is_general() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("c0,c1,dx,dy\n");
+    for i in 0..30 {
+        let (a, b) = (i as f64 * 0.1, (i as f64 * 0.37).sin());
+        text += &format!("{a},{b},{},{}\n", (a + b).sin(), 0.5 * a - b * b);
+    }
+    let p = write(dir.path(), "d2.csv", &text);
+    let (x, d, y) = io::read_training_csv(&p).unwrap();
+    assert_eq!(d, 2);
+    let opts = FitOptions {
+        ard: true,
+        ..FitOptions::default()
+    };
+    let m = GpModel::fit(&x, d, &y, &opts).unwrap();
+    assert_eq!(m.kernel().length_scales.len(), 2);
+    let mp = dir.path().join("m.json");
+    m.save(&mp).unwrap();
+    let l = GpModel::load(&mp).unwrap();
+    assert_eq!(l.input_dim(), 2);
+    assert_eq!(
+        l.predict(&[0.3, 0.1]).unwrap(),
+        m.predict(&[0.3, 0.1]).unwrap()
+    );
+    let xm = faer::Mat::from_fn(30, 2, |i, k| x[i * 2 + k]);
+    let ym = faer::Mat::from_fn(30, 2, |i, k| y[i * 2 + k]);
+    let mm = GpModel::fit_mat(xm.as_ref(), ym.as_ref(), &opts).unwrap();
+    let rows: Vec<[f64; 2]> = x.chunks_exact(2).map(|r| [r[0], r[1]]).collect();
+    let outs: Vec<[f64; 2]> = y.chunks_exact(2).map(|r| [r[0], r[1]]).collect();
+    let mr = GpModel::fit_rows(&rows, &outs, &opts).unwrap();
+    assert_eq!(mm.to_json(), m.to_json());
+    assert_eq!(mr.to_json(), m.to_json());
+}

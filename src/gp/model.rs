@@ -91,6 +91,28 @@ impl GpModel {
         Self::fit(x.as_flattened(), D, y.as_flattened(), opts)
     }
 
+    /// Fits a model to an n x d input matrix and an n x 2 output matrix.
+    pub fn fit_mat(
+        x: faer::MatRef<'_, f64>,
+        y: faer::MatRef<'_, f64>,
+        opts: &FitOptions,
+    ) -> Result<Self, GpError> {
+        if y.ncols() != N_OUTPUTS || y.nrows() != x.nrows() {
+            return Err(GpError::Dimension {
+                what: "output matrix (n x 2, one row per input row)",
+                found: y.nrows() * y.ncols(),
+                expected: x.nrows() * N_OUTPUTS,
+            });
+        }
+        let xs: Vec<f64> = (0..x.nrows())
+            .flat_map(|i| (0..x.ncols()).map(move |k| x[(i, k)]))
+            .collect();
+        let ys: Vec<f64> = (0..y.nrows())
+            .flat_map(|i| (0..N_OUTPUTS).map(move |k| y[(i, k)]))
+            .collect();
+        Self::fit(&xs, x.ncols(), &ys, opts)
+    }
+
     /// Builds the model at given hyperparameters (no optimisation).
     pub(crate) fn assemble(
         ts: TrainSet,
