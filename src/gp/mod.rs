@@ -20,6 +20,13 @@
 //! Single-query prediction runs faer with `Par::Seq`, so it is safe inside rayon-parallel
 //! trials.
 //!
+//! Cost (`cargo bench --bench gp`, ratios against scikit-learn 1.9.1 timed on this machine by
+//! `tests/fixtures/gp/make_fixtures.py --timings`): one LML evaluation with gradient is a
+//! Cholesky plus the inverse from it (N^3 flops; scikit-learn's `cho_solve` with the identity
+//! makes it 2.3 N^3), and L-BFGS-B takes the same number of evaluations as SciPy's, so the fit
+//! is 5-8x faster up to N = 2000, where scikit-learn's overheads dominate, and about 2x at
+//! N = 4000, where its BLAS does. The fast variance path costs O(N m) with m about 40 here.
+//!
 //! ```
 //! use cpt_arena::gp::{FitOptions, GpModel};
 //! use rand::SeedableRng;
