@@ -6,10 +6,20 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod batch;
+pub mod compare;
+pub mod drive;
 pub mod gp;
+pub mod merge;
+pub mod plume;
+pub mod run;
 
 #[derive(Debug, Parser)]
-#[command(name = "cpt-arena", version, about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller")]
+#[command(
+    name = "cpt-arena",
+    version,
+    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -17,6 +27,20 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Drive the robot open loop and compare commanded with achieved motion.
+    Drive(drive::DriveArgs),
+    /// Measure the robot as you would before real trials: PWM sweep and speed table.
+    Calibrate(drive::CalibrateArgs),
+    /// Run the synthetic plume of an arena and map what a MiCS5524 would read.
+    Plume(plume::PlumeArgs),
+    /// Run one closed-loop trial and write trial.json, trajectory.csv and trajectory.svg.
+    Run(run::RunArgs),
+    /// Run many trials of one experiment (parallel, resumable, shardable).
+    Batch(batch::BatchArgs),
+    /// Merge the shards of one batch (from `batch --shard I/K`).
+    Merge(merge::MergeArgs),
+    /// Regression gate: is the candidate batch's success rate worse than the base's?
+    Compare(compare::CompareArgs),
     /// Gaussian-process regression: fit and predict.
     Gp(gp::GpArgs),
 }
@@ -24,6 +48,13 @@ pub enum Command {
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        Command::Drive(args) => drive::run_drive(args),
+        Command::Calibrate(args) => drive::run_calibrate(args),
+        Command::Plume(args) => plume::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Batch(args) => batch::run(args),
+        Command::Merge(args) => merge::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Gp(args) => gp::run(args),
     }
 }

@@ -1,0 +1,472 @@
+//! The synthetic plume (MODELS.md sections 3 and 4): the wind of [`WindField`] carries Gaussian
+//! filaments ("puffs") released at the source on the valve schedule. Each filament moves with
+//! the local wind plus a Wiener-scaled random walk (p += u dt + sqrt(2 D dt) xi), grows as
+//! R^2 = R0^2 + gamma age, is kept out of obstacles and inside side walls, and is removed when it
+//! leaves the field or fades below the floor. The concentration at a point is the sum of the
+//! filaments' normalised 3-D Gaussians, in ppm.
+//!
+//! The plume is a pure function of (arena, seed). Filaments live in a structure of arrays whose
+//! capacity is reserved at construction, so a step does not allocate.
+//!
+//! Use: build with [`Plume::new`] (or [`Plume::from_seed`]) from a validated arena, call
+//! [`Plume::step`] once per plume step and [`Plume::concentration_ppm`] at each sensor.
+//!
+//! Where the time goes (`cargo bench --bench plume`, robot-open, about 39 live filaments,
+//! dt = 5 ms, CPU time per step on this 2-core machine): the filament step about 150 ns (a
+//! branch-free loop of about 3 ns per filament, ChaCha8's bulk fill of 4 random bytes per
+//! filament, one random word for the meander); one concentration query about 100 ns (the
+//! roughly 13 filaments within 5 radii of a point downwind each cost a polynomial exponential;
+//! the others one multiply-compare); the sensor's step about 10 ns (a logarithm while it smells
+//! something). With obstacles or walls, the wind is first evaluated for all filaments one
+//! obstacle at a time ([`WindField`]'s batch: potential flow, wake mixing), then each filament
+//! moves, reflects and is projected out: about 16 ns per filament with one cylinder.
+
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::arena::{Arena, Boundary, Emission};
+
+mod wind;
+pub use wind::WindField;
+
+/// (2 pi)^(3/2): the normalisation of a 3-D Gaussian.
+const TWO_PI_POW_1_5: f64 = 15.749_609_945_722_419;
+/// Filaments farther than this many radii from a query point contribute less than
+/// exp(-12.5) = 3.7e-6 of their peak and are skipped.
+const CUTOFF_RADII: f64 = 5.0;
+
+/// Counters of what the plume has done since it was built.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PlumeCounts {
+    pub released: u64,
+    /// Left the field (downwind, or through an open edge).
+    pub left: u64,
+    /// Removed because their peak fell below the floor.
+    pub faded: u64,
+}
+
+/// Read-only view of the live filaments (structure of arrays; same index = same filament).
+#[derive(Debug, Clone, Copy)]
+pub struct Filaments<'a> {
+    pub x_m: &'a [f64],
+    pub y_m: &'a [f64],
+    /// Squared radius, m^2.
+    pub r2_m2: &'a [f64],
+}
+
+/// The plume of one arena.
+#[derive(Debug, Clone)]
+pub struct Plume {
+    time_s: f64,
+    wind: WindField,
+    rng: ChaCha8Rng,
+    emission: Emission,
+    source: (f64, f64),
+    bounds: [f64; 4],
+    /// Edges x_min, x_max, y_min, y_max: true where a filament crossing it is mirrored back
+    /// (the side walls and the upwind screen of a walled field); elsewhere it leaves.
+    reflect: [bool; 4],
+    release_rate_per_s: f64,
+    release_acc: f64,
+    amount: f64,
+    r0_2: f64,
+    growth: f64,
+    diffusivity: f64,
+    /// Squared radius at which a filament's peak falls to the removal floor.
+    r2_max: f64,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    r2: Vec<f64>,
+    /// Scratch: 4 random bytes per filament, refilled every step.
+    noise: Vec<u8>,
+    /// Scratch of the general (obstacles or walls) step: wind and wake diffusivity per filament.
+    vel_u: Vec<f64>,
+    vel_v: Vec<f64>,
+    wake: Vec<f64>,
+    counts: PlumeCounts,
+}
+
+impl Plume {
+    /// A plume for a validated arena, drawing all its randomness from `rng`.
+    pub fn new(arena: &Arena, mut rng: ChaCha8Rng) -> Plume {
+        let cfg = &arena.plume;
+        let f = &arena.field;
+        let mut wind = WindField::new(arena);
+        wind.randomise_meander(&mut rng);
+        let (dx, dy) = arena.wind.downwind();
+        let walls = f.boundary == Boundary::Walls;
+        // Live filaments: released per period x periods spent crossing the field (at least 2 s).
+        let crossing_s = (f.width_m().hypot(f.height_m()) / arena.wind.speed_mps.max(0.05))
+            .clamp(2.0, 600.0)
+            .min(cfg.max_age_s().max(1.0));
+        let per_s = cfg.release_rate_per_s * arena.emission.open_s / arena.emission.period_s;
+        let capacity = ((per_s * crossing_s * 2.0) as usize + 64).min(1 << 22);
+        Plume {
+            time_s: 0.0,
+            wind,
+            rng,
+            emission: arena.emission.clone(),
+            source: (arena.source.x_m, arena.source.y_m),
+            bounds: [f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m],
+            // The outward normals of the edges are -x, +x, -y, +y: an edge is the outlet when the
+            // mean flow leaves through it (normal . downwind >= 0.7).
+            reflect: [
+                walls && -dx < 0.7,
+                walls && dx < 0.7,
+                walls && -dy < 0.7,
+                walls && dy < 0.7,
+            ],
+            release_rate_per_s: cfg.release_rate_per_s,
+            release_acc: 0.0,
+            amount: cfg.amount_ppm_m3,
+            r0_2: cfg.initial_radius_m * cfg.initial_radius_m,
+            growth: cfg.growth_m2ps,
+            diffusivity: cfg.diffusivity_m2ps,
+            r2_max: cfg.removal_radius_m().powi(2),
+            x: Vec::with_capacity(capacity),
+            y: Vec::with_capacity(capacity),
+            r2: Vec::with_capacity(capacity),
+            noise: Vec::with_capacity(4 * capacity),
+            vel_u: Vec::with_capacity(capacity),
+            vel_v: Vec::with_capacity(capacity),
+            wake: Vec::with_capacity(capacity),
+            counts: PlumeCounts::default(),
+        }
+    }
+
+    /// A plume whose randomness is `ChaCha8Rng::seed_from_u64(seed)`.
+    pub fn from_seed(arena: &Arena, seed: u64) -> Plume {
+        Plume::new(arena, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    pub fn wind(&self) -> &WindField {
+        &self.wind
+    }
+
+    pub fn counts(&self) -> PlumeCounts {
+        self.counts
+    }
+
+    pub fn live_filaments(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn filaments(&self) -> Filaments<'_> {
+        Filaments {
+            x_m: &self.x,
+            y_m: &self.y,
+            r2_m2: &self.r2,
+        }
+    }
+
+    /// Amount carried by one filament, ppm m^3.
+    pub fn amount_per_filament(&self) -> f64 {
+        self.amount
+    }
+
+    /// Advances the plume by `dt_s` (> 0): release while the valve is open at the start of the
+    /// step, then move, grow and remove filaments, then advance the meander.
+    pub fn step(&mut self, dt_s: f64) {
+        debug_assert!(dt_s > 0.0 && dt_s.is_finite());
+        if self.emission.is_open(self.time_s) {
+            self.release_acc += self.release_rate_per_s * dt_s;
+            while self.release_acc >= 1.0 {
+                self.release_acc -= 1.0;
+                self.x.push(self.source.0);
+                self.y.push(self.source.1);
+                self.r2.push(self.r0_2);
+                self.counts.released += 1;
+            }
+        }
+
+        // Uniform increments with unit variance: the sum over many steps is Gaussian (central
+        // limit), which is all the Wiener scaling needs, at a fraction of the cost of a normal
+        // deviate (Duenweg and Paul 1991). ChaCha8 fills 4 bytes per filament in bulk (its wide
+        // SIMD path): two 16-bit uniforms, whose 65536 levels leave the variance exact to 1e-9.
+        const SCALE: f64 = 3.464_101_615_137_754_6 / 65_536.0; // sqrt(12) / 2^16
+        const HALF: f64 = 32_767.5;
+        let sigma = (2.0 * self.diffusivity * dt_s).sqrt();
+        let grow = self.growth * dt_s;
+        let r2_max = self.r2_max;
+        let [x0, x1, y0, y1] = self.bounds;
+        let n = self.x.len();
+        if self.noise.len() < 4 * n {
+            // Only when the plume holds more filaments than ever before (capacity is reserved).
+            self.noise.resize(4 * n, 0);
+        }
+        let noise = &mut self.noise[..4 * n];
+        self.rng.fill_bytes(noise);
+        let noise = &*noise;
+        let (mut left, mut faded) = (0u64, 0u64);
+        if self.wind.is_free() {
+            // The common open-field case: a branch-free loop over flat arrays (the flow is
+            // bilinear, the random numbers are indexed, removal is flagged and done afterwards).
+            let [u0, v0, dx, dy, m0, mx, my, mxy] = self.wind.free_flow_coefficients();
+            let mut any_out = false;
+            for (((x, y), r2), bytes) in self
+                .x
+                .iter_mut()
+                .zip(self.y.iter_mut())
+                .zip(self.r2.iter_mut())
+                .zip(noise.chunks_exact(4))
+            {
+                let (px, py) = (*x, *y);
+                let m = m0 + mx * px + my * py + mxy * px * py;
+                let xi = (u16::from_le_bytes([bytes[0], bytes[1]]) as f64 - HALF) * SCALE;
+                let eta = (u16::from_le_bytes([bytes[2], bytes[3]]) as f64 - HALF) * SCALE;
+                let nx = px + (u0 - m * dy) * dt_s + sigma * xi;
+                let ny = py + (v0 + m * dx) * dt_s + sigma * eta;
+                *x = nx;
+                *y = ny;
+                *r2 += grow;
+                any_out |= (nx < x0) | (nx > x1) | (ny < y0) | (ny > y1) | (*r2 > r2_max);
+            }
+            if any_out {
+                for (x, (y, r2)) in self.x.iter_mut().zip(self.y.iter().zip(&self.r2)) {
+                    if *x < x0 || *x > x1 || *y < y0 || *y > y1 {
+                        left += 1;
+                        *x = f64::NAN;
+                    } else if *r2 > r2_max {
+                        faded += 1;
+                        *x = f64::NAN;
+                    }
+                }
+            }
+        } else {
+            let two_dt = 2.0 * dt_s;
+            let [rx0, rx1, ry0, ry1] = self.reflect;
+            let diffusivity = self.diffusivity;
+            self.vel_u.resize(n, 0.0);
+            self.vel_v.resize(n, 0.0);
+            self.wake.resize(n, 0.0);
+            self.wind.batch(
+                &self.x,
+                &self.y,
+                &mut self.vel_u,
+                &mut self.vel_v,
+                &mut self.wake,
+            );
+            let wind = &self.wind;
+            for (((((x, y), r2), bytes), (u, v)), extra) in self
+                .x
+                .iter_mut()
+                .zip(self.y.iter_mut())
+                .zip(self.r2.iter_mut())
+                .zip(noise.chunks_exact(4))
+                .zip(self.vel_u.iter().zip(&self.vel_v))
+                .zip(&self.wake)
+            {
+                let (px, py) = (*x, *y);
+                let xi = (u16::from_le_bytes([bytes[0], bytes[1]]) as f64 - HALF) * SCALE;
+                let eta = (u16::from_le_bytes([bytes[2], bytes[3]]) as f64 - HALF) * SCALE;
+                let s = if *extra > 0.0 {
+                    ((diffusivity + extra) * two_dt).sqrt()
+                } else {
+                    sigma
+                };
+                let mut nx = px + u * dt_s + s * xi;
+                let mut ny = py + v * dt_s + s * eta;
+                if (rx0 && nx < x0) || (rx1 && nx > x1) {
+                    nx = reflect(nx, x0, x1);
+                }
+                if (ry0 && ny < y0) || (ry1 && ny > y1) {
+                    ny = reflect(ny, y0, y1);
+                }
+                wind.project_out(&mut nx, &mut ny);
+                *r2 += grow;
+                if nx < x0 || nx > x1 || ny < y0 || ny > y1 {
+                    left += 1;
+                    nx = f64::NAN;
+                } else if *r2 > r2_max {
+                    faded += 1;
+                    nx = f64::NAN;
+                }
+                *x = nx;
+                *y = ny;
+            }
+        }
+        if left + faded > 0 {
+            // Rare (about one step in ten): compact the arrays in order, no allocation.
+            let mut w = 0;
+            for r in 0..self.x.len() {
+                if !self.x[r].is_nan() {
+                    self.x[w] = self.x[r];
+                    self.y[w] = self.y[r];
+                    self.r2[w] = self.r2[r];
+                    w += 1;
+                }
+            }
+            self.x.truncate(w);
+            self.y.truncate(w);
+            self.r2.truncate(w);
+            self.counts.left += left;
+            self.counts.faded += faded;
+        }
+        self.time_s += dt_s;
+        self.wind.step(dt_s, &mut self.rng);
+    }
+
+    /// Concentration at (x, y), ppm: sum of Q / ((2 pi)^(3/2) R^3) exp(-|x - p|^2 / (2 R^2)).
+    #[inline]
+    pub fn concentration_ppm(&self, x: f64, y: f64) -> f64 {
+        let mut c = 0.0;
+        let cut2 = CUTOFF_RADII * CUTOFF_RADII;
+        for ((px, py), r2) in self.x.iter().zip(&self.y).zip(&self.r2) {
+            let ex = x - px;
+            let ey = y - py;
+            let d2 = ex * ex + ey * ey;
+            if d2 < cut2 * r2 {
+                let inv = 1.0 / r2;
+                c += exp_neg(-0.5 * d2 * inv) * inv * inv.sqrt();
+            }
+        }
+        c * (self.amount / TWO_PI_POW_1_5)
+    }
+
+    /// Concentration at many points at once (same result as calling
+    /// [`Plume::concentration_ppm`] for each), written into `out`.
+    pub fn concentrations_ppm(&self, points: &[(f64, f64)], out: &mut [f64]) {
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            *o = self.concentration_ppm(p.0, p.1);
+        }
+    }
+}
+
+/// e^x for -12.5 <= x <= 0 (the Gaussian within the cut-off), to a relative error below 1e-8
+/// (far below the sensor's noise): x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its degree-7
+/// Taylor polynomial, times 2^k.
+/// About three times cheaper than the library exp, which has to handle every input.
+#[inline]
+pub(crate) fn exp_neg(x: f64) -> f64 {
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // Round to nearest by the 1.5 * 2^52 trick (f64::round is a library call on baseline x86-64).
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let k = (x * std::f64::consts::LOG2_E + MAGIC) - MAGIC;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    // 2^k for k in -19..=0 by building the exponent bits.
+    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+}
+
+/// Mirrors `v` back into [lo, hi] (one reflection suffices for steps much smaller than the field).
+#[inline]
+fn reflect(v: f64, lo: f64, hi: f64) -> f64 {
+    if v < lo {
+        (2.0 * lo - v).min(hi)
+    } else if v > hi {
+        (2.0 * hi - v).max(lo)
+    } else {
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arena(name: &str) -> Arena {
+        Arena::load(format!("{}/arenas/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    }
+
+    #[test]
+    fn concentration_of_one_filament_is_normalised() {
+        let mut a = arena("robot-open");
+        a.plume.meander_gain = 0.0;
+        let mut p = Plume::from_seed(&a, 1);
+        p.step(0.005);
+        assert_eq!(p.live_filaments(), 0, "release is 0.5 per step at 100/s");
+        p.step(0.005);
+        assert_eq!(p.live_filaments(), 1);
+        // The plane integral of a 3-D Gaussian at its own height is Q / (sqrt(2 pi) R).
+        let (px, py, r2) = (p.x[0], p.y[0], p.r2[0]);
+        let h = r2.sqrt() / 20.0;
+        let mut sum = 0.0;
+        for i in -200..=200 {
+            for j in -200..=200 {
+                sum += p.concentration_ppm(px + i as f64 * h, py + j as f64 * h) * h * h;
+            }
+        }
+        let expect = p.amount / ((2.0 * std::f64::consts::PI).sqrt() * r2.sqrt());
+        // The 5-radius cut-off drops exp(-12.5) = 3.7e-6 of the plane integral.
+        assert!((sum / expect - 1.0).abs() < 1e-5, "{sum} vs {expect}");
+    }
+
+    #[test]
+    fn expanded_free_flow_matches_the_interpolated_meander() {
+        let a = arena("robot-open");
+        let mut p = Plume::from_seed(&a, 4);
+        for _ in 0..300 {
+            p.step(0.005);
+        }
+        let w = p.wind();
+        let [u0, v0, dx, dy, m0, mx, my, mxy] = w.free_flow_coefficients();
+        for (x, y) in [(-0.1, 0.6), (0.0, 0.0), (1.2, -0.3), (1.65, 0.675)] {
+            let m = m0 + mx * x + my * y + mxy * x * y;
+            assert!((m - w.meander_mps(x, y)).abs() < 1e-12);
+            let (u, v) = w.velocity(x, y);
+            assert!((u - (u0 - m * dy)).abs() < 1e-12 && (v - (v0 + m * dx)).abs() < 1e-12);
+        }
+        assert!(w.meander_mps(0.0, 0.0) != 0.0);
+    }
+
+    #[test]
+    fn fast_exp_matches_the_library() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=125_000 {
+            let x = -(i as f64) * 1e-4;
+            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+        }
+        assert!(worst < 1e-8, "worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn batch_wind_matches_the_pointwise_wind() {
+        let mut a = arena("tunnel-obstacle");
+        a.obstacles.push(crate::arena::Obstacle::Box {
+            x_m: 0.4,
+            y_m: 0.03,
+            size_x_m: 0.03,
+            size_y_m: 0.05,
+            angle_rad: 0.3,
+        });
+        let mut p = Plume::from_seed(&a, 8);
+        // t = 1.65 s: the second pulse is 0.3-0.45 m downwind, in the cylinder's wake.
+        for _ in 0..330 {
+            p.step(0.005);
+        }
+        let n = p.live_filaments();
+        assert!(n > 10);
+        let (mut u, mut v, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        p.wind().batch(&p.x, &p.y, &mut u, &mut v, &mut e);
+        let mut in_wake = 0;
+        for i in 0..n {
+            let (pu, pv) = p.wind().velocity(p.x[i], p.y[i]);
+            let pe = p.wind().wake_diffusivity_m2ps(p.x[i], p.y[i]);
+            assert!((pu - u[i]).abs() < 1e-12 && (pv - v[i]).abs() < 1e-12);
+            assert!((pe - e[i]).abs() < 1e-15);
+            in_wake += (pe > 0.0) as usize;
+        }
+        assert!(in_wake > 0);
+    }
+
+    #[test]
+    fn reflect_stays_inside() {
+        assert_eq!(reflect(-0.1, 0.0, 1.0), 0.1);
+        assert_eq!(reflect(1.2, 0.0, 1.0), 0.8);
+        assert_eq!(reflect(0.5, 0.0, 1.0), 0.5);
+    }
+}
