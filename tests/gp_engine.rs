@@ -172,6 +172,17 @@ fn bad_queries_are_errors_not_panics() {
     assert!(m.predict_batch(&[], Par::rayon(0)).unwrap().is_empty());
     assert!(m.log_marginal_likelihood_at(&[0.0], Par::Seq).is_err());
     assert!(Kernel::from_theta(&[0.0, 1.0]).is_err());
+    // a scratch from another model (other N) is resized, not misused
+    let other = GpModel::fit(&x[..10 * d], d, &y[..20], &FitOptions::default()).unwrap();
+    let mut s = other.scratch();
+    assert_eq!(
+        m.predict_with(&x[..d], &mut s).unwrap(),
+        m.predict(&x[..d]).unwrap()
+    );
+    assert_eq!(
+        m.predict_fast_with(&x[..d], &mut s).unwrap(),
+        m.predict(&x[..d]).unwrap()
+    );
     assert!(Kernel::from_theta(&[0.0, f64::NAN, 1.0]).is_err());
 }
 

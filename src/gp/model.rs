@@ -259,6 +259,11 @@ impl GpModel {
 
     /// Fills `scratch.k` with k* and returns the normalised means.
     fn cross_and_mean(&self, x: &[f64], s: &mut PredictScratch) -> [f64; N_OUTPUTS] {
+        // a scratch made for another model is resized (allocates once), never misused
+        if s.k.nrows() != self.ts.n || s.z.len() != self.ts.d {
+            s.k = Mat::zeros(self.ts.n, 1);
+            s.z = vec![0.0; self.ts.d];
+        }
         for ((z, v), i) in s.z.iter_mut().zip(x).zip(&self.inv_scales) {
             *z = v * i;
         }
