@@ -4,10 +4,12 @@
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
 //! - [`plume`]: the wind (fan, meander, flow round obstacles) and the odour filaments (ppm).
 //! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge counts.
+//! - [`gp`]: Gaussian-process regression (MODELS.md section 7): fit, predict, sample, model files.
 pub mod arena;
 pub mod cli;
 pub mod controller;
 pub mod experiment;
+pub mod gp;
 pub mod plume;
 pub mod report;
 pub mod robot;

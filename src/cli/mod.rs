@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 pub mod batch;
 pub mod compare;
 pub mod drive;
+pub mod gp;
 pub mod merge;
 pub mod plume;
 pub mod run;
@@ -43,6 +44,8 @@ pub enum Command {
     Compare(compare::CompareArgs),
     /// Sweep the displacement scale (and optionally one file parameter) on the same seeds.
     Sweep(sweep::SweepArgs),
+    /// Gaussian-process regression: fit and predict.
+    Gp(gp::GpArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -56,5 +59,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Merge(args) => merge::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Gp(args) => gp::run(args),
     }
 }
