@@ -10,7 +10,7 @@ use clap::Args;
 use crate::experiment::batch::{BatchError, BatchOptions, Experiment, Shard, Summary, run_batch};
 use crate::experiment::{ControllerKind, Setup};
 
-use super::drive::DEFAULT_ROBOT;
+use super::drive::{DEFAULT_ROBOT, model_for};
 
 /// The most trials one command accepts (a 300 s trial takes about 0.3 s of CPU).
 pub const MAX_TRIALS: u64 = 10_000_000;
@@ -20,9 +20,12 @@ pub struct BatchArgs {
     /// Arena file (TOML).
     #[arg(long)]
     pub arena: PathBuf,
-    /// Controller: pmoth, casting or random.
+    /// Controller: gp, pmoth, casting or random.
     #[arg(long)]
     pub controller: ControllerKind,
+    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Robot URDF (with its TOML beside it) or robot TOML.
     #[arg(long, default_value = DEFAULT_ROBOT)]
     pub robot: PathBuf,
@@ -110,7 +113,14 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     if jobs == 0 || jobs > 1024 {
         bail!("--jobs must be between 1 and 1024, got {jobs}");
     }
-    let setup = Setup::load(&args.arena, &args.robot, args.controller, args.scale)?;
+    let model = model_for(args.controller, args.model.as_deref());
+    let setup = Setup::load_with_model(
+        &args.arena,
+        &args.robot,
+        args.controller,
+        model.as_deref(),
+        args.scale,
+    )?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let experiment = Experiment::new(setup.inputs.clone(), args.seed, args.trials, shard);
     let stop = interrupt_flag();

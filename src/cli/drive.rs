@@ -11,6 +11,20 @@ use crate::world;
 
 /// The shipped robot, used when `--robot` is not given.
 pub const DEFAULT_ROBOT: &str = "robots/mecanum.urdf";
+/// The shipped GP model, used by the gp controller when `--model` is not given.
+pub const DEFAULT_MODEL: &str = "robots/moth-gp.json";
+
+/// The model file a controller uses: the given one, or the shipped one for gp.
+pub fn model_for(
+    controller: crate::experiment::ControllerKind,
+    model: Option<&std::path::Path>,
+) -> Option<PathBuf> {
+    match (controller, model) {
+        (_, Some(m)) => Some(m.to_path_buf()),
+        (crate::experiment::ControllerKind::Gp, None) => Some(PathBuf::from(DEFAULT_MODEL)),
+        _ => None,
+    }
+}
 
 #[derive(Debug, Args)]
 pub struct DriveArgs {

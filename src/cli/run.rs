@@ -12,7 +12,7 @@ use crate::plume::{FieldGrid, mean_concentration_ppm};
 use crate::report::svg::{PathView, trajectory_svg};
 use crate::util::write_atomic;
 
-use super::drive::DEFAULT_ROBOT;
+use super::drive::{DEFAULT_ROBOT, model_for};
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -22,9 +22,12 @@ pub struct RunArgs {
     /// Robot URDF (with its TOML beside it) or robot TOML.
     #[arg(long, default_value = DEFAULT_ROBOT)]
     pub robot: PathBuf,
-    /// Controller: pmoth, casting or random.
+    /// Controller: gp, pmoth, casting or random.
     #[arg(long)]
     pub controller: ControllerKind,
+    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Displacement scale (robot metres per moth metre); default: the robot file's.
     #[arg(long, allow_hyphen_values = true)]
     pub scale: Option<f64>,
@@ -48,7 +51,14 @@ struct TrialFile<'a> {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let setup = Setup::load(&args.arena, &args.robot, args.controller, args.scale)?;
+    let model = model_for(args.controller, args.model.as_deref());
+    let setup = Setup::load_with_model(
+        &args.arena,
+        &args.robot,
+        args.controller,
+        model.as_deref(),
+        args.scale,
+    )?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let record = setup.run(args.seed, 0, true)?;

@@ -14,16 +14,19 @@ use crate::report::svg::{RateSeries, rate_chart_svg};
 use crate::util::write_atomic;
 
 use super::batch::{check_trials, default_jobs, interrupt_flag};
-use super::drive::DEFAULT_ROBOT;
+use super::drive::{DEFAULT_ROBOT, model_for};
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// Arena file (TOML).
     #[arg(long)]
     pub arena: PathBuf,
-    /// Controller: pmoth, casting or random.
+    /// Controller: gp, pmoth, casting or random.
     #[arg(long)]
     pub controller: ControllerKind,
+    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Robot URDF (with its TOML beside it) or robot TOML.
     #[arg(long, default_value = DEFAULT_ROBOT)]
     pub robot: PathBuf,
@@ -68,11 +71,12 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         args.scale.iter().map(|s| Some(*s)).collect()
     };
     let key = args.param.as_ref().map(|p| p.key.clone());
+    let model = model_for(args.controller, args.model.as_deref());
     let spec = SweepSpec {
         arena: &args.arena,
         robot: &args.robot,
         controller: args.controller,
-        model: None,
+        model: model.as_deref(),
         scales,
         param: args.param.clone(),
         trials: args.trials,

@@ -7,17 +7,19 @@
 //! It owns its random stream, seeded by the trial runner from the controller seed, so two
 //! controllers can face the same plume and a trial stays a pure function of its seeds.
 //!
-//! Built in: [`RandomWalk`] (the floor), [`PMoth`] and [`Casting`] (the paper's baselines); the
-//! GP controller lives beside the GP model. Implement [`Controller`] to bring your own.
+//! Built in: [`GpController`] (the data-driven model), [`RandomWalk`] (the floor), [`PMoth`] and
+//! [`Casting`] (the paper's baselines). Implement [`Controller`] to bring your own.
 use rand_chacha::ChaCha8Rng;
 
 use crate::robot::BodyVelocity;
 
 mod casting;
+mod gp;
 mod pmoth;
 mod random;
 
 pub use casting::{Casting, CastingParams};
+pub use gp::{GP_INPUTS, GpController};
 pub use pmoth::{PMoth, PMothMachine, PMothParams, PMothPhase};
 pub use random::{RandomWalk, RandomWalkParams};
 

@@ -7,7 +7,10 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::arena::Arena;
-use crate::controller::{Casting, Controller, PMoth, RandomWalk};
+use std::sync::Arc;
+
+use crate::controller::{Casting, Controller, GP_INPUTS, GpController, PMoth, RandomWalk};
+use crate::gp::GpModel;
 use crate::robot::Robot;
 use crate::trial::{Outcome, TrialError, TrialOptions, TrialResult, TrialSeeds, run_trial};
 use crate::util::{InputFile, derive_seed};
@@ -21,13 +24,15 @@ pub mod sweep;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
+    Gp,
     Pmoth,
     Casting,
     Random,
 }
 
 impl ControllerKind {
-    pub const ALL: [ControllerKind; 3] = [
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::Gp,
         ControllerKind::Pmoth,
         ControllerKind::Casting,
         ControllerKind::Random,
@@ -35,6 +40,7 @@ impl ControllerKind {
 
     pub fn as_str(&self) -> &'static str {
         match self {
+            ControllerKind::Gp => "gp",
             ControllerKind::Pmoth => "pmoth",
             ControllerKind::Casting => "casting",
             ControllerKind::Random => "random",
@@ -77,6 +83,19 @@ pub enum SetupError {
         controller: &'static str,
         path: PathBuf,
     },
+    #[error("the gp controller needs a model (--model FILE)")]
+    ModelMissing,
+    #[error(transparent)]
+    Model(#[from] crate::gp::GpError),
+    #[error(
+        "{}: the model takes {found} inputs, but the robot gives its controller {expected} sensor samples per control period (steps.control_s / steps.sensor_s in the arena): it does not match the robot's sensor",
+        path.display()
+    )]
+    ModelInputs {
+        path: PathBuf,
+        found: usize,
+        expected: usize,
+    },
 }
 
 /// The inputs of one experiment, as recorded beside its results.
@@ -98,6 +117,8 @@ pub struct Setup {
     pub arena: Arena,
     pub robot: Robot,
     pub controller: ControllerKind,
+    /// The GP model (GP controller only), shared read-only by every trial.
+    pub model: Option<Arc<GpModel>>,
     pub displacement_scale: f64,
     pub inputs: Inputs,
 }
@@ -128,13 +149,31 @@ impl Setup {
         model_path: Option<&Path>,
         scale: Option<f64>,
     ) -> Result<Setup, SetupError> {
-        if let Some(m) = model_path {
+        if let (Some(m), false) = (model_path, controller == ControllerKind::Gp) {
             return Err(SetupError::ModelNotUsed {
                 controller: controller.as_str(),
                 path: m.to_path_buf(),
             });
         }
         let arena = Arena::load(arena_path)?;
+        let (model, model_file) = match (controller, model_path) {
+            (ControllerKind::Gp, None) => return Err(SetupError::ModelMissing),
+            (ControllerKind::Gp, Some(path)) => {
+                let mut model = GpModel::load(path)?;
+                let per_tick = (arena.steps.control_s / arena.steps.sensor_s).round() as usize;
+                if model.input_dim() != per_tick || model.input_dim() != GP_INPUTS {
+                    return Err(SetupError::ModelInputs {
+                        path: path.to_path_buf(),
+                        found: model.input_dim(),
+                        expected: per_tick,
+                    });
+                }
+                // The fast variance path (exact within 1e-3), prepared once for all trials.
+                model.prepare_fast_variance(1e-3, faer::Par::rayon(0))?;
+                (Some(Arc::new(model)), Some(hash(path)?))
+            }
+            _ => (None, None),
+        };
         let robot = Robot::load(robot_path)?;
         let displacement_scale = scale.unwrap_or(robot.params.displacement_scale);
         if !(displacement_scale.is_finite() && displacement_scale > 0.0) {
@@ -145,13 +184,14 @@ impl Setup {
             robot_urdf: hash(&robot.urdf_path)?,
             robot_toml: hash(&robot.params_path)?,
             controller: controller.as_str().to_string(),
-            model: None,
+            model: model_file,
             displacement_scale: format!("{displacement_scale}"),
         };
         Ok(Setup {
             arena,
             robot,
             controller,
+            model,
             displacement_scale,
             inputs,
         })
@@ -160,6 +200,9 @@ impl Setup {
     /// A fresh controller for one trial.
     pub fn make_controller(&self) -> Box<dyn Controller> {
         match self.controller {
+            ControllerKind::Gp => Box::new(GpController::new(
+                self.model.clone().expect("a gp setup holds its model"),
+            )),
             ControllerKind::Pmoth => Box::new(PMoth::default()),
             ControllerKind::Casting => Box::new(Casting::default()),
             ControllerKind::Random => Box::new(RandomWalk::default()),
