@@ -12,6 +12,7 @@ pub mod drive;
 pub mod gp;
 pub mod merge;
 pub mod plume;
+pub mod rehearse;
 pub mod run;
 pub mod sweep;
 
@@ -44,6 +45,8 @@ pub enum Command {
     Compare(compare::CompareArgs),
     /// Sweep the displacement scale (and optionally one file parameter) on the same seeds.
     Sweep(sweep::SweepArgs),
+    /// Rehearse the paper's robot experiment (GP, P-Moth, Casting) beside the paper's results.
+    Rehearse(rehearse::RehearseArgs),
     /// Gaussian-process regression: fit and predict.
     Gp(gp::GpArgs),
 }
@@ -59,6 +62,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Merge(args) => merge::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Rehearse(args) => rehearse::run(args),
         Command::Gp(args) => gp::run(args),
     }
 }

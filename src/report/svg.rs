@@ -330,7 +330,7 @@ pub fn trajectory_svg(
     }
     let colour_of =
         |s: &str| PALETTE[states.iter().position(|x| *x == s).unwrap_or(0) % PALETTE.len()];
-    for p in paths {
+    for (k, p) in paths.iter().enumerate() {
         for w in p.points.windows(2) {
             let _ = writeln!(
                 out,
@@ -349,7 +349,7 @@ pub fn trajectory_svg(
                 fr.px(x),
                 fr.py(y),
                 fr.px(x) + 6.0,
-                fr.py(y) - 6.0,
+                fr.py(y) - 6.0 - 14.0 * k as f64,
                 escape(&p.label)
             );
         }
