@@ -27,7 +27,11 @@ fn main() {
     println!("closed loop in robot-open, {trials} trials per controller, one thread");
     println!("controller  simulated s  wall s   sim-s per wall-s  success");
     let mut gp_rate = 0.0;
-    for kind in [ControllerKind::Gp, ControllerKind::Pmoth, ControllerKind::Random] {
+    for kind in [
+        ControllerKind::Gp,
+        ControllerKind::Pmoth,
+        ControllerKind::Random,
+    ] {
         let model = (kind == ControllerKind::Gp).then_some(model_path.as_path());
         let setup = Setup::load_with_model(&arena_path, &robot_path, kind, model, None).unwrap();
         let t0 = Instant::now();
@@ -110,6 +114,9 @@ fn main() {
         ("plume + sensor", plume_s),
         ("GP predictions (750, fast variance)", gp),
     ] {
-        println!("  {name:<38} {t:>7.4} s  {:>5.1} % of the trial", 100.0 * t / total);
+        println!(
+            "  {name:<38} {t:>7.4} s  {:>5.1} % of the trial",
+            100.0 * t / total
+        );
     }
 }

@@ -103,3 +103,29 @@ fn a_model_with_other_inputs_is_refused() {
         Ok(_) => panic!("a 3-input model must be refused"),
     }
 }
+
+#[test]
+fn a_mismatched_model_is_exit_code_2_through_the_binary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = synthetic_model(3, tmp.path());
+    let out = tmp.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .current_dir(root())
+        .args([
+            "run",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "gp",
+            "--model",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("does not match the robot's sensor"), "{err}");
+    assert!(!out.join("trial.json").exists());
+}
