@@ -112,6 +112,9 @@ pub struct Inputs {
     pub displacement_scale: String,
 }
 
+/// Makes a fresh controller for each trial (shared by the batch's threads).
+pub type ControllerFactory = Arc<dyn Fn() -> Box<dyn Controller> + Send + Sync>;
+
 /// One configured experiment: everything a trial needs except its index.
 pub struct Setup {
     pub arena: Arena,
@@ -119,6 +122,8 @@ pub struct Setup {
     pub controller: ControllerKind,
     /// The GP model (GP controller only), shared read-only by every trial.
     pub model: Option<Arc<GpModel>>,
+    /// A user's controller (see [`Setup::custom`]); when set it replaces `controller`.
+    pub custom: Option<ControllerFactory>,
     pub displacement_scale: f64,
     pub inputs: Inputs,
 }
@@ -192,13 +197,33 @@ impl Setup {
             robot,
             controller,
             model,
+            custom: None,
             displacement_scale,
             inputs,
         })
     }
 
+    /// An experiment with your own controller: `factory` makes a fresh one per trial; `name`
+    /// identifies it in every output (and so in `compare`). Batches, sweeps, comparisons and
+    /// seeds work exactly as for the built-in controllers.
+    pub fn custom(
+        arena_path: &Path,
+        robot_path: &Path,
+        name: &str,
+        scale: Option<f64>,
+        factory: impl Fn() -> Box<dyn Controller> + Send + Sync + 'static,
+    ) -> Result<Setup, SetupError> {
+        let mut setup = Self::load(arena_path, robot_path, ControllerKind::Random, scale)?;
+        setup.inputs.controller = name.to_string();
+        setup.custom = Some(Arc::new(factory));
+        Ok(setup)
+    }
+
     /// A fresh controller for one trial.
     pub fn make_controller(&self) -> Box<dyn Controller> {
+        if let Some(factory) = &self.custom {
+            return factory();
+        }
         match self.controller {
             ControllerKind::Gp => Box::new(GpController::new(
                 self.model.clone().expect("a gp setup holds its model"),
