@@ -20,6 +20,12 @@ pub enum RobotError {
         field: String,
         problem: String,
     },
+    #[error("{}: {element}: {problem}", path.display())]
+    UrdfInvalid {
+        path: PathBuf,
+        element: String,
+        problem: String,
+    },
     #[error("{}: cannot make a Mecanum robot: {missing}", path.display())]
     NotMecanum { path: PathBuf, missing: String },
 }

@@ -52,6 +52,8 @@ impl Robot {
             other => other,
         })?;
         let params = RobotParams::from_toml_str(&params_text, &params_path)?;
+        // The TOML's own problems first: they do not depend on the URDF.
+        params.validate(&params_path)?;
         let urdf_path = if is_toml {
             match &params.urdf {
                 Some(u) => params_path

@@ -203,9 +203,9 @@ pub fn geometry_from_urdf(
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let invalid = |field: String, problem: String| RobotError::Invalid {
+    let invalid = |element: String, problem: String| RobotError::UrdfInvalid {
         path: path.to_path_buf(),
-        field,
+        element,
         problem,
     };
     let not_mecanum = |missing: String| RobotError::NotMecanum {
