@@ -8,30 +8,16 @@ use anyhow::bail;
 use clap::Args;
 
 use crate::experiment::batch::{BatchError, BatchOptions, Experiment, Shard, Summary, run_batch};
-use crate::experiment::{ControllerKind, Setup};
 
-use super::drive::{DEFAULT_ROBOT, model_for};
+use super::drive::ExperimentArgs;
 
 /// The most trials one command accepts (a 300 s trial takes about 0.3 s of CPU).
 pub const MAX_TRIALS: u64 = 10_000_000;
 
 #[derive(Debug, Args)]
 pub struct BatchArgs {
-    /// Arena file (TOML).
-    #[arg(long)]
-    pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting or random.
-    #[arg(long)]
-    pub controller: ControllerKind,
-    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    /// Robot URDF (with its TOML beside it) or robot TOML.
-    #[arg(long, default_value = DEFAULT_ROBOT)]
-    pub robot: PathBuf,
-    /// Displacement scale (robot metres per moth metre); default: the robot file's.
-    #[arg(long, allow_hyphen_values = true)]
-    pub scale: Option<f64>,
+    #[command(flatten)]
+    pub experiment: ExperimentArgs,
     /// Number of trials (indices 0 .. N-1).
     #[arg(long)]
     pub trials: u64,
@@ -113,14 +99,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     if jobs == 0 || jobs > 1024 {
         bail!("--jobs must be between 1 and 1024, got {jobs}");
     }
-    let model = model_for(args.controller, args.model.as_deref());
-    let setup = Setup::load_with_model(
-        &args.arena,
-        &args.robot,
-        args.controller,
-        model.as_deref(),
-        args.scale,
-    )?;
+    let setup = args.experiment.setup()?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let experiment = Experiment::new(setup.inputs.clone(), args.seed, args.trials, shard);
     let stop = interrupt_flag();

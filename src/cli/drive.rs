@@ -14,6 +14,40 @@ pub const DEFAULT_ROBOT: &str = "robots/mecanum.urdf";
 /// The shipped GP model, used by the gp controller when `--model` is not given.
 pub const DEFAULT_MODEL: &str = "robots/moth-gp.json";
 
+/// The inputs of one experiment, shared by `run` and `batch`.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentArgs {
+    /// Arena file (TOML).
+    #[arg(long)]
+    pub arena: PathBuf,
+    /// Controller: gp, pmoth, casting or random.
+    #[arg(long)]
+    pub controller: crate::experiment::ControllerKind,
+    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Robot URDF (with its TOML beside it) or robot TOML.
+    #[arg(long, default_value = DEFAULT_ROBOT)]
+    pub robot: PathBuf,
+    /// Displacement scale (robot metres per moth metre); default: the robot file's.
+    #[arg(long, allow_hyphen_values = true)]
+    pub scale: Option<f64>,
+}
+
+impl ExperimentArgs {
+    /// Loads and checks the files into a setup.
+    pub fn setup(&self) -> Result<crate::experiment::Setup, crate::experiment::SetupError> {
+        let model = model_for(self.controller, self.model.as_deref());
+        crate::experiment::Setup::load_with_model(
+            &self.arena,
+            &self.robot,
+            self.controller,
+            model.as_deref(),
+            self.scale,
+        )
+    }
+}
+
 /// The model file a controller uses: the given one, or the shipped one for gp.
 pub fn model_for(
     controller: crate::experiment::ControllerKind,

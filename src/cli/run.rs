@@ -7,30 +7,17 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use crate::experiment::{ControllerKind, Inputs, Setup, TrialRecord};
+use crate::experiment::{Inputs, Setup, TrialRecord};
 use crate::plume::{FieldGrid, mean_concentration_ppm};
 use crate::report::svg::{PathView, trajectory_svg};
 use crate::util::write_atomic;
 
-use super::drive::{DEFAULT_ROBOT, model_for};
+use super::drive::ExperimentArgs;
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Arena file (TOML).
-    #[arg(long)]
-    pub arena: PathBuf,
-    /// Robot URDF (with its TOML beside it) or robot TOML.
-    #[arg(long, default_value = DEFAULT_ROBOT)]
-    pub robot: PathBuf,
-    /// Controller: gp, pmoth, casting or random.
-    #[arg(long)]
-    pub controller: ControllerKind,
-    /// GP model file (gp controller; default: the shipped robots/moth-gp.json).
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    /// Displacement scale (robot metres per moth metre); default: the robot file's.
-    #[arg(long, allow_hyphen_values = true)]
-    pub scale: Option<f64>,
+    #[command(flatten)]
+    pub experiment: ExperimentArgs,
     /// Master seed; the trial's seeds derive from (seed, trial 0), like trial 0 of a batch.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -51,14 +38,7 @@ struct TrialFile<'a> {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let model = model_for(args.controller, args.model.as_deref());
-    let setup = Setup::load_with_model(
-        &args.arena,
-        &args.robot,
-        args.controller,
-        model.as_deref(),
-        args.scale,
-    )?;
+    let setup = args.experiment.setup()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let record = setup.run(args.seed, 0, true)?;
