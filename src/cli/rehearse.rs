@@ -132,7 +132,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     let c = compare(&args.out.join("gp"), &args.out.join("pmoth"), 0.05, false)?;
     println!();
     println!(
-        "GP vs P-Moth on the same seeds: McNemar exact, one-sided p = {:.3e} that P-Moth is not worse ({} trials solved by GP only, {} by P-Moth only).",
+        "GP vs P-Moth on the same seeds: McNemar's exact test of \"P-Moth succeeds less often than GP\", one-sided p = {:.3} ({} trials solved by GP only, {} by P-Moth only).",
         c.p_value,
         c.discordant.map_or(0, |d| d[0]),
         c.discordant.map_or(0, |d| d[1])
