@@ -8,10 +8,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+mod array;
 mod error;
 mod geometry;
 mod plume;
 
+pub use array::SensorArrayConfig;
 pub use error::ArenaError;
 pub use geometry::{Obstacle, Pose2};
 pub use plume::PlumeConfig;
@@ -187,6 +189,9 @@ pub struct Arena {
     /// The synthetic plume's parameters (`[plume]`, MODELS.md sections 3 and 4).
     #[serde(default)]
     pub plume: PlumeConfig,
+    /// The floor sensor array of a wind tunnel (`[sensor_array]`), if it has one.
+    #[serde(default)]
+    pub sensor_array: Option<SensorArrayConfig>,
     /// Where this arena was read from (not part of the file).
     #[serde(skip)]
     pub origin: Option<PathBuf>,
@@ -445,6 +450,11 @@ impl Arena {
         self.plume
             .validate()
             .map_err(|(field, problem)| bad(&field, problem))?;
+        if let Some(array) = &self.sensor_array {
+            array
+                .validate()
+                .map_err(|(field, problem)| bad(&field, problem))?;
+        }
         Ok(())
     }
 

@@ -121,6 +121,7 @@ pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
         },
         obstacles: vec![],
         plume: Default::default(),
+        sensor_array: None,
         success_radius_m: 0.25,
         time_limit_s: 300.0,
         steps: Steps {
