@@ -5,9 +5,11 @@
 //! - [`plume`]: the wind (fan, meander, flow round obstacles) and the odour filaments (ppm).
 //! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge counts.
 //! - [`gp`]: Gaussian-process regression (MODELS.md section 7): fit, predict, sample, model files.
+//! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth, appendices A-B.
 pub mod arena;
 pub mod cli;
 pub mod controller;
+pub mod dataset;
 pub mod experiment;
 pub mod gp;
 pub mod plume;

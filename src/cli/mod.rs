@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 pub mod batch;
 pub mod compare;
+pub mod dataset;
 pub mod drive;
 pub mod gp;
 pub mod merge;
@@ -46,6 +47,10 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Gaussian-process regression: fit and predict.
     Gp(gp::GpArgs),
+    /// The paper's training pipeline: synthetic moths in the wind tunnel, or real recordings.
+    Dataset(dataset::DatasetArgs),
+    /// Train the GP controller's model from a training CSV.
+    Train(dataset::TrainArgs),
 }
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
@@ -60,5 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Compare(args) => compare::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Gp(args) => gp::run(args),
+        Command::Dataset(args) => dataset::run(args),
+        Command::Train(args) => dataset::train(args),
     }
 }

@@ -1,0 +1,368 @@
+//! The synthetic silkworm moth (MODELS.md 8.2 and 9) and one wind-tunnel trial with it.
+//!
+//! The moth walks on the tunnel floor with the P-Moth behaviour ([`PMothMachine`]: surge,
+//! zigzag, loop). Two antennae, `antenna_length_m` from the head at `+-antenna_angle_rad` from
+//! the heading, read the plume's ppm directly; a hit is a rising edge of one antenna's ppm
+//! through `hit_threshold_ppm` (re-armed below half of it), on that antenna's side, and reaches
+//! the behaviour `reaction_delay_s` later [paper: 0.3 s]. The moth slides along the tunnel's
+//! walls and never enters an obstacle. Each moth draws its own speeds, turn rates, durations and
+//! threshold ([`MothParams::draw`]); the camera records it at 15 Hz [paper] together with the
+//! array's voltages.
+use std::collections::VecDeque;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use super::DatasetError;
+use super::recording::Recording;
+use super::tunnel::SensorArray;
+use crate::arena::{Arena, Pose2};
+use crate::controller::{PMothMachine, PMothParams, PMothPhase};
+use crate::plume::Plume;
+
+/// One moth's body, senses and behaviour (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MothParams {
+    /// Surge duration after a hit, s [lit: 0.5].
+    pub surge_s: f64,
+    /// Surge speed, m/s [lit: 0.026].
+    pub surge_speed_mps: f64,
+    /// Turn rate toward the hit side while surging, rad/s [ours: 0.3].
+    pub surge_curve_radps: f64,
+    /// Pivot-turn rate of zigzag and loop, rad/s [lit: about 1].
+    pub turn_rate_radps: f64,
+    /// Pivot-turn durations of the zigzag, s [lit: 1.2, 1.9, 2.1].
+    pub zigzag_s: [f64; 3],
+    /// Walking speed during the zigzag's turns, m/s. P-Moth pivots on the spot (MODELS.md 9);
+    /// a walking silkworm moth keeps moving while it zigzags, so it is still progressing when
+    /// the next puff arrives [ours: 0.004; mean speed over a trial then about 12-13 mm/s
+    /// against the paper's 11].
+    pub zigzag_speed_mps: f64,
+    /// Distance from the body centre to the head, m [ours: 0.01; a silkworm moth is 2-2.5 cm].
+    pub head_offset_m: f64,
+    /// Antenna length from the head, m [ours: about 6 mm].
+    pub antenna_length_m: f64,
+    /// Angle of each antenna from the heading, rad [ours: 0.6].
+    pub antenna_angle_rad: f64,
+    /// A hit is a rise of one antenna's concentration through this level, ppm [ours].
+    pub hit_threshold_ppm: f64,
+    /// Time from a hit to the response, s [paper: 0.3, Kanzaki].
+    pub reaction_delay_s: f64,
+    /// Body radius kept clear of walls and obstacles, m [ours: 0.005].
+    pub body_radius_m: f64,
+    /// Random heading drift while walking, rad per square-root second: each step of `dt` turns
+    /// the heading by `sigma sqrt(dt) N(0, 1)` (no animal walks a perfectly straight line)
+    /// [ours: 0.8, tuned so that the success rate is near the paper's 80 %: with the zigzag
+    /// speed above, 0.6 gives 92 % and 0.8 gives 81 % of 200 trials (seed 7)].
+    pub heading_noise_rad_per_sqrt_s: f64,
+}
+
+impl Default for MothParams {
+    fn default() -> Self {
+        let p = PMothParams::default();
+        MothParams {
+            surge_s: p.surge_s,
+            surge_speed_mps: p.surge_speed_mps,
+            surge_curve_radps: p.surge_curve_radps,
+            turn_rate_radps: p.turn_rate_radps,
+            zigzag_s: p.zigzag_s,
+            zigzag_speed_mps: 0.004,
+            head_offset_m: 0.01,
+            antenna_length_m: 0.006,
+            antenna_angle_rad: 0.6,
+            hit_threshold_ppm: 5.0,
+            reaction_delay_s: 0.3,
+            body_radius_m: 0.005,
+            heading_noise_rad_per_sqrt_s: 0.8,
+        }
+    }
+}
+
+/// Per-moth variability: each listed quantity is multiplied by `exp(sd * N(0, 1))`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MothVariability {
+    /// Log-normal spread of speeds, turn rates and durations [ours: 0.15, about 15 %].
+    pub behaviour_sd: f64,
+    /// Log-normal spread of the hit threshold (sensitivity) [ours: 0.5].
+    pub threshold_sd: f64,
+}
+
+impl Default for MothVariability {
+    fn default() -> Self {
+        MothVariability {
+            behaviour_sd: 0.15,
+            threshold_sd: 0.5,
+        }
+    }
+}
+
+impl MothParams {
+    /// A moth drawn around `self` with `var`, from `rng` (the moth's own seed).
+    pub fn draw(&self, var: &MothVariability, rng: &mut ChaCha8Rng) -> MothParams {
+        let mut f = |sd: f64| {
+            let z: f64 = StandardNormal.sample(rng);
+            (sd * z).exp()
+        };
+        let b = var.behaviour_sd;
+        let mut m = self.clone();
+        m.surge_s *= f(b);
+        m.surge_speed_mps *= f(b);
+        m.surge_curve_radps *= f(b);
+        m.zigzag_speed_mps *= f(b);
+        m.turn_rate_radps *= f(b);
+        for z in &mut m.zigzag_s {
+            *z *= f(b);
+        }
+        m.hit_threshold_ppm *= f(var.threshold_sd);
+        m
+    }
+
+    /// The behaviour's parameters (hit detection is the moth's own, on ppm).
+    pub fn pmoth(&self) -> PMothParams {
+        PMothParams {
+            surge_s: self.surge_s,
+            surge_speed_mps: self.surge_speed_mps,
+            surge_curve_radps: self.surge_curve_radps,
+            turn_rate_radps: self.turn_rate_radps,
+            zigzag_s: self.zigzag_s,
+            ..PMothParams::default()
+        }
+    }
+
+    /// Checks every value; `(field, problem)` on failure.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let mut all = vec![
+            ("surge_s", self.surge_s),
+            ("surge_speed_mps", self.surge_speed_mps),
+            ("turn_rate_radps", self.turn_rate_radps),
+            ("antenna_length_m", self.antenna_length_m),
+            ("hit_threshold_ppm", self.hit_threshold_ppm),
+            ("body_radius_m", self.body_radius_m),
+        ];
+        all.extend(self.zigzag_s.iter().map(|&z| ("zigzag_s", z)));
+        for (name, v) in all {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((name.into(), format!("must be positive, got {v}")));
+            }
+        }
+        for (name, v) in [
+            ("surge_curve_radps", self.surge_curve_radps),
+            ("zigzag_speed_mps", self.zigzag_speed_mps),
+            ("head_offset_m", self.head_offset_m),
+            ("antenna_angle_rad", self.antenna_angle_rad),
+            ("reaction_delay_s", self.reaction_delay_s),
+            (
+                "heading_noise_rad_per_sqrt_s",
+                self.heading_noise_rad_per_sqrt_s,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((name.into(), format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The seeds of one trial (from [`crate::util::derive_seed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrialSeeds {
+    /// The plume's randomness (meander, filament noise).
+    pub plume: u64,
+    /// The sensor array's ADC noise.
+    pub array: u64,
+    /// The moth's start heading and its walking noise.
+    pub moth: u64,
+}
+
+/// What one trial produced.
+#[derive(Debug, Clone)]
+pub struct TrialOutcome {
+    pub recording: Recording,
+    pub success: bool,
+    /// Time at the end of the trial, s.
+    pub time_s: f64,
+    /// Length walked, m.
+    pub path_length_m: f64,
+    /// Hits (rising edges on either antenna).
+    pub hits: u64,
+    /// The start pose used.
+    pub start: Pose2,
+}
+
+impl TrialOutcome {
+    /// Path length over trial time, m/s.
+    pub fn mean_speed_mps(&self) -> f64 {
+        if self.time_s > 0.0 {
+            self.path_length_m / self.time_s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Camera rate [paper: 15 Hz].
+pub const CAMERA_HZ: f64 = 15.0;
+/// Spread of the moth's start heading around the arena's, rad [ours: a moth placed by hand].
+pub const START_HEADING_SD_RAD: f64 = 0.3;
+
+/// One trial in `arena` (which must have a sensor array): the moth starts at the arena's first
+/// start pose, the trial ends at success (within `success_radius_m`) or at the time limit.
+pub fn run_trial(
+    arena: &Arena,
+    moth: &MothParams,
+    seeds: TrialSeeds,
+) -> Result<TrialOutcome, DatasetError> {
+    let array_cfg = arena
+        .sensor_array
+        .as_ref()
+        .ok_or_else(|| DatasetError::NoSensorArray {
+            path: arena.display_origin(),
+        })?;
+    let dt = arena.steps.plume_s;
+    let mut plume = Plume::new(arena, ChaCha8Rng::seed_from_u64(seeds.plume));
+    let mut array = SensorArray::new(array_cfg, ChaCha8Rng::seed_from_u64(seeds.array));
+    let mut moth_rng = ChaCha8Rng::seed_from_u64(seeds.moth);
+    let mut machine = PMothMachine::new(moth.pmoth());
+
+    let start0 = arena.starts[0];
+    let z: f64 = StandardNormal.sample(&mut moth_rng);
+    let start = Pose2 {
+        heading_rad: start0.heading_rad + START_HEADING_SD_RAD * z,
+        ..start0
+    };
+    let (mut x, mut y, mut th) = (start.x_m, start.y_m, start.heading_rad);
+    let mut rec = Recording::new(array_cfg.len());
+    let steps_total = (arena.time_limit_s / dt).round() as u64;
+    let mut next_frame: u64 = 0;
+    let mut armed = [true, true];
+    let mut pending: VecDeque<(f64, f64)> = VecDeque::new();
+    let mut ppm = [0.0; 2];
+    let (mut path, mut hits) = (0.0, 0u64);
+    let mut success = false;
+    let mut t = 0.0;
+    for i in 0..=steps_total {
+        t = i as f64 * dt;
+        array.step(dt, &plume);
+        // the camera decides success, as in the tunnel: checked at each 15 Hz frame
+        let frame_due = t + 1e-9 >= next_frame as f64 / CAMERA_HZ;
+        let mut at_source = false;
+        if frame_due {
+            rec.push(next_frame, t, (x, y, th), array.volts());
+            next_frame += 1;
+            at_source = arena.distance_to_source(x, y) <= arena.success_radius_m;
+        }
+        if at_source {
+            success = true;
+            break;
+        }
+        if i == steps_total {
+            break;
+        }
+        // antennae: left (+angle) and right (-angle) of the heading, ahead of the head
+        let (hx, hy) = (
+            x + moth.head_offset_m * th.cos(),
+            y + moth.head_offset_m * th.sin(),
+        );
+        let tips = [
+            (
+                hx + moth.antenna_length_m * (th + moth.antenna_angle_rad).cos(),
+                hy + moth.antenna_length_m * (th + moth.antenna_angle_rad).sin(),
+            ),
+            (
+                hx + moth.antenna_length_m * (th - moth.antenna_angle_rad).cos(),
+                hy + moth.antenna_length_m * (th - moth.antenna_angle_rad).sin(),
+            ),
+        ];
+        plume.concentrations_ppm(&tips, &mut ppm);
+        let mut edge = [false, false];
+        for k in 0..2 {
+            if armed[k] && ppm[k] >= moth.hit_threshold_ppm {
+                armed[k] = false;
+                edge[k] = true;
+            } else if !armed[k] && ppm[k] < 0.5 * moth.hit_threshold_ppm {
+                armed[k] = true;
+            }
+        }
+        if edge[0] || edge[1] {
+            hits += 1;
+            let side = match edge {
+                [true, false] => 1.0,
+                [false, true] => -1.0,
+                _ if ppm[0] >= ppm[1] => 1.0,
+                _ => -1.0,
+            };
+            pending.push_back((t + moth.reaction_delay_s, side));
+        }
+        while let Some(&(due, side)) = pending.front() {
+            if due > t + 1e-9 {
+                break;
+            }
+            pending.pop_front();
+            machine.hit(Some(side));
+        }
+        let zigzag = matches!(machine.phase(), PMothPhase::Zigzag { .. });
+        let (mut v, w) = machine.advance(dt);
+        if zigzag {
+            v += moth.zigzag_speed_mps;
+        }
+        // midpoint integration of the unicycle, then walls and obstacles
+        let mid = th + 0.5 * w * dt;
+        let (nx, ny) = (x + v * dt * mid.cos(), y + v * dt * mid.sin());
+        th += w * dt;
+        if v > 0.0 && moth.heading_noise_rad_per_sqrt_s > 0.0 {
+            let z: f64 = StandardNormal.sample(&mut moth_rng);
+            th += moth.heading_noise_rad_per_sqrt_s * dt.sqrt() * z;
+        }
+        let (nx, ny) = keep_clear(arena, moth.body_radius_m, (x, y), (nx, ny));
+        path += (nx - x).hypot(ny - y);
+        x = nx;
+        y = ny;
+        plume.step(dt);
+    }
+    Ok(TrialOutcome {
+        recording: rec,
+        success,
+        time_s: t,
+        path_length_m: path,
+        hits,
+        start,
+    })
+}
+
+/// The position after a step from `old` to `new`, kept `radius` clear of the field's walls and
+/// of every obstacle: the component into a wall or obstacle is removed (the moth slides along).
+fn keep_clear(arena: &Arena, radius: f64, old: (f64, f64), new: (f64, f64)) -> (f64, f64) {
+    let f = &arena.field;
+    let clamp = |p: (f64, f64)| {
+        (
+            p.0.clamp(f.x_min_m + radius, f.x_max_m - radius),
+            p.1.clamp(f.y_min_m + radius, f.y_max_m - radius),
+        )
+    };
+    let mut p = clamp(new);
+    for o in &arena.obstacles {
+        let sd = o.signed_distance(p.0, p.1);
+        if sd < radius {
+            // push out along the surface normal (numerical gradient of the signed distance)
+            const H: f64 = 1e-6;
+            let gx =
+                (o.signed_distance(p.0 + H, p.1) - o.signed_distance(p.0 - H, p.1)) / (2.0 * H);
+            let gy =
+                (o.signed_distance(p.0, p.1 + H) - o.signed_distance(p.0, p.1 - H)) / (2.0 * H);
+            let g = gx.hypot(gy);
+            if g > 1e-9 {
+                let push = radius - sd;
+                p = clamp((p.0 + push * gx / g, p.1 + push * gy / g));
+            }
+            if o.signed_distance(p.0, p.1) < radius - 1e-9 {
+                p = old;
+            }
+        }
+    }
+    p
+}

@@ -1,0 +1,257 @@
+//! Recordings: what the wind tunnel's camera and sensor array saw during one trial.
+//!
+//! # Recording CSV format
+//!
+//! One file per trial, UTF-8, comma-separated, one header line, then one row per camera frame
+//! (the paper's camera runs at 15 Hz), in time order:
+//!
+//! | column | unit | meaning |
+//! |---|---|---|
+//! | `frame` | - | camera frame number, a whole number that increases from row to row (gaps allowed) |
+//! | `t_s` | s | time of the frame since the start of the trial; strictly increasing |
+//! | `x_m` | m | position of the moth (its body centre) in the arena (world) frame |
+//! | `y_m` | m | as `x_m` |
+//! | `heading_rad` | rad | heading of the moth, counter-clockwise from +x (informative: not used by the pipeline) |
+//! | `s00` .. `s26` | V | the array's sensor voltages at that frame (latest 100 Hz sample), one column per sensor |
+//!
+//! Sensor columns are numbered as the arena's `[sensor_array]` lists them: x-major, y inner
+//! (`s00 = (x_m[0], y_m[0])`, `s01 = (x_m[0], y_m[1])`, ...); a recording must have exactly as
+//! many as the arena has sensors, named `s00` up without gaps (`s000` from 100 sensors on). The
+//! columns may come in any order; other columns are ignored. Positions are in the arena's
+//! world frame, the pipeline turns them into the wind frame. Frames are assumed to be evenly
+//! spaced (appendix B takes steps of one frame). A trial succeeded when a frame lies within the
+//! arena's `success_radius_m` of the source: a recording that ends there is a success, one that
+//! never gets there a failure.
+//!
+//! The synthetic pipeline writes beside each CSV a JSON file of the same stem with the arena
+//! (name, path, SHA-256), the seeds and the moth's parameters that made it; it is informative
+//! and not needed to build a training set.
+use std::io::Write;
+use std::path::Path;
+
+use super::DatasetError;
+
+/// The required non-sensor columns, in the order the writer puts them.
+pub const BASE_COLUMNS: [&str; 5] = ["frame", "t_s", "x_m", "y_m", "heading_rad"];
+
+/// One trial's frames, column by column (SI units: s, m, rad, V).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Recording {
+    pub frame: Vec<u64>,
+    pub t_s: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub heading_rad: Vec<f64>,
+    /// Frames x sensors, row-major, volts.
+    pub volts: Vec<f64>,
+    pub n_sensors: usize,
+}
+
+/// Sensor column names for `n` sensors: `s00..` (three digits from 100 sensors on).
+pub fn sensor_columns(n: usize) -> Vec<String> {
+    let width = if n > 100 { 3 } else { 2 };
+    (0..n).map(|i| format!("s{i:0width$}")).collect()
+}
+
+impl Recording {
+    /// An empty recording of `n_sensors` sensors.
+    pub fn new(n_sensors: usize) -> Self {
+        Recording {
+            n_sensors,
+            ..Default::default()
+        }
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// Appends a frame.
+    pub fn push(&mut self, frame: u64, t_s: f64, pose: (f64, f64, f64), volts: &[f64]) {
+        debug_assert_eq!(volts.len(), self.n_sensors);
+        self.frame.push(frame);
+        self.t_s.push(t_s);
+        self.x_m.push(pose.0);
+        self.y_m.push(pose.1);
+        self.heading_rad.push(pose.2);
+        self.volts.extend_from_slice(volts);
+    }
+
+    /// The sensor voltages of frame `i`.
+    pub fn frame_volts(&self, i: usize) -> &[f64] {
+        &self.volts[i * self.n_sensors..(i + 1) * self.n_sensors]
+    }
+
+    /// The recording as CSV text (deterministic). Positions to 1 um, time to 0.1 ms, headings to
+    /// 1 urad; voltages exactly (shortest representation that reads back to the same value).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::with_capacity(self.len() * (40 + 10 * self.n_sensors));
+        s.push_str(&BASE_COLUMNS.join(","));
+        for c in sensor_columns(self.n_sensors) {
+            s.push(',');
+            s.push_str(&c);
+        }
+        s.push('\n');
+        use std::fmt::Write as _;
+        for i in 0..self.len() {
+            let _ = write!(
+                s,
+                "{},{:.4},{:.6},{:.6},{:.6}",
+                self.frame[i], self.t_s[i], self.x_m[i], self.y_m[i], self.heading_rad[i]
+            );
+            for v in self.frame_volts(i) {
+                let _ = write!(s, ",{v}");
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Writes [`Self::to_csv`] to `path`.
+    pub fn write_csv(&self, path: &Path) -> Result<(), DatasetError> {
+        let mut f = std::fs::File::create(path).map_err(|e| DatasetError::io(path, e))?;
+        f.write_all(self.to_csv().as_bytes())
+            .map_err(|e| DatasetError::io(path, e))
+    }
+
+    /// Reads a recording in the format above and checks it against an array of
+    /// `expected_sensors` sensors (`arena` names it in errors).
+    pub fn read_csv(
+        path: &Path,
+        expected_sensors: usize,
+        arena: &str,
+    ) -> Result<Recording, DatasetError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DatasetError::io(path, e))?;
+        Self::parse_csv(&text, path, expected_sensors, arena)
+    }
+
+    /// [`Self::read_csv`] from text; `path` names it in errors.
+    pub fn parse_csv(
+        text: &str,
+        path: &Path,
+        expected_sensors: usize,
+        arena: &str,
+    ) -> Result<Recording, DatasetError> {
+        let csv_err = |e: csv::Error| DatasetError::Csv {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(csv_err)?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        for (i, h) in header.iter().enumerate() {
+            if header[..i].contains(h) {
+                return Err(DatasetError::BadHeader {
+                    path: path.to_path_buf(),
+                    column: i + 1,
+                    problem: format!("`{h}` appears twice"),
+                });
+            }
+        }
+        let find = |name: &str| -> Result<usize, DatasetError> {
+            header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| DatasetError::MissingColumn {
+                    path: path.to_path_buf(),
+                    column: name.to_string(),
+                    header: header.join(","),
+                })
+        };
+        let base: Vec<usize> = BASE_COLUMNS
+            .iter()
+            .map(|c| find(c))
+            .collect::<Result<_, _>>()?;
+        let is_sensor = |h: &str| {
+            h.len() > 1 && h.starts_with('s') && h[1..].bytes().all(|b| b.is_ascii_digit())
+        };
+        let found = header.iter().filter(|h| is_sensor(h)).count();
+        if found != expected_sensors {
+            return Err(DatasetError::SensorCount {
+                path: path.to_path_buf(),
+                found,
+                expected: expected_sensors,
+                arena: arena.to_string(),
+            });
+        }
+        let sensors: Vec<usize> = sensor_columns(expected_sensors)
+            .iter()
+            .map(|c| find(c))
+            .collect::<Result<_, _>>()?;
+
+        let mut rec = Recording::new(expected_sensors);
+        let mut row_volts = vec![0.0; expected_sensors];
+        for r in rdr.records() {
+            let r = r.map_err(csv_err)?;
+            let line = r.position().map_or(0, |p| p.line());
+            if r.len() != header.len() {
+                return Err(DatasetError::FieldCount {
+                    path: path.to_path_buf(),
+                    line,
+                    found: r.len(),
+                    expected: header.len(),
+                });
+            }
+            let num = |k: usize| -> Result<f64, DatasetError> {
+                match r[k].parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    _ => Err(DatasetError::BadValue {
+                        path: path.to_path_buf(),
+                        line,
+                        column_index: k + 1,
+                        column: header[k].clone(),
+                        value: r[k].to_string(),
+                        expected: "a finite number",
+                    }),
+                }
+            };
+            let frame: u64 = r[base[0]].parse().map_err(|_| DatasetError::BadValue {
+                path: path.to_path_buf(),
+                line,
+                column_index: base[0] + 1,
+                column: "frame".into(),
+                value: r[base[0]].to_string(),
+                expected: "a whole number",
+            })?;
+            let t = num(base[1])?;
+            if let (Some(&pf), Some(&pt)) = (rec.frame.last(), rec.t_s.last()) {
+                if frame <= pf {
+                    return Err(DatasetError::NotMonotonic {
+                        path: path.to_path_buf(),
+                        line,
+                        column: "frame",
+                        value: frame as f64,
+                        previous: pf as f64,
+                    });
+                }
+                if t <= pt {
+                    return Err(DatasetError::NotMonotonic {
+                        path: path.to_path_buf(),
+                        line,
+                        column: "t_s",
+                        value: t,
+                        previous: pt,
+                    });
+                }
+            }
+            let pose = (num(base[2])?, num(base[3])?, num(base[4])?);
+            for (v, &k) in row_volts.iter_mut().zip(&sensors) {
+                *v = num(k)?;
+            }
+            rec.push(frame, t, pose, &row_volts);
+        }
+        Ok(rec)
+    }
+}

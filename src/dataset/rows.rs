@@ -1,0 +1,77 @@
+//! Appendix B: training rows from interpolated stimuli and moth positions, the choice of
+//! trials, and the cap on rows.
+//!
+//! Row at frame t (t >= 3): inputs `c0..c3 = c_t, c_{t-1}, c_{t-2}, c_{t-3}` (V, the appendix-A
+//! value at the moth), outputs `dx, dy = p_t - p_{t-3}` (m) turned into the **wind frame**:
+//! `dx` along the downwind direction, `dy` to its left. In a tunnel whose fan blows along +x
+//! this is the tunnel's own frame. A trial of T frames gives T - 3 rows.
+use rand::SeedableRng;
+use rand::seq::index;
+use rand_chacha::ChaCha8Rng;
+
+/// Inputs per row: the stimulus now and at the three previous frames.
+pub const LAGS: usize = 4;
+/// Displacement span in frames (p_t - p_{t-3}).
+pub const SPAN: usize = LAGS - 1;
+/// Training CSV header (the `gp` module's format).
+pub const TRAINING_HEADER: &str = "c0,c1,c2,c3,dx,dy";
+
+/// One training row: `[c0, c1, c2, c3, dx, dy]`.
+pub type Row = [f64; 6];
+
+/// A world-frame displacement in the wind frame of a fan blowing toward `downwind_rad`.
+pub fn to_wind_frame(dx: f64, dy: f64, downwind_rad: f64) -> (f64, f64) {
+    let (s, c) = downwind_rad.sin_cos();
+    (c * dx + s * dy, -s * dx + c * dy)
+}
+
+/// The rows of one trial: `c` the interpolated value at each frame, `x`, `y` the positions.
+pub fn trial_rows(c: &[f64], x: &[f64], y: &[f64], downwind_rad: f64) -> Vec<Row> {
+    let n = c.len().min(x.len()).min(y.len());
+    (SPAN..n)
+        .map(|t| {
+            let (dx, dy) = to_wind_frame(x[t] - x[t - SPAN], y[t] - y[t - SPAN], downwind_rad);
+            [c[t], c[t - 1], c[t - 2], c[t - 3], dx, dy]
+        })
+        .collect()
+}
+
+/// The paper's choice: half of all trials (at least one), drawn at random among the successful
+/// ones; all successful ones when fewer succeeded. Indices in ascending order.
+pub fn select_trials(success: &[bool], seed: u64) -> Vec<usize> {
+    let ok: Vec<usize> = (0..success.len()).filter(|&i| success[i]).collect();
+    let want = (success.len() / 2).max(1).min(ok.len());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut chosen: Vec<usize> = index::sample(&mut rng, ok.len(), want)
+        .into_iter()
+        .map(|k| ok[k])
+        .collect();
+    chosen.sort_unstable();
+    chosen
+}
+
+/// At most `max_rows` rows, a seeded uniform subsample that keeps the rows' order (all rows
+/// when there are no more than that).
+pub fn cap_rows(rows: Vec<Row>, max_rows: usize, seed: u64) -> Vec<Row> {
+    if rows.len() <= max_rows {
+        return rows;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut keep = index::sample(&mut rng, rows.len(), max_rows).into_vec();
+    keep.sort_unstable();
+    keep.into_iter().map(|i| rows[i]).collect()
+}
+
+/// The training CSV (`c0,c1,c2,c3,dx,dy`, V and m) with every value written exactly (shortest
+/// representation that reads back to the same number), so training from the file is the same
+/// as training from memory.
+pub fn training_csv(rows: &[Row]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(16 + rows.len() * 100);
+    s.push_str(TRAINING_HEADER);
+    s.push('\n');
+    for r in rows {
+        let _ = writeln!(s, "{},{},{},{},{},{}", r[0], r[1], r[2], r[3], r[4], r[5]);
+    }
+    s
+}
