@@ -135,8 +135,8 @@ impl Factor {
         let n = self.n();
         for i in 0..n {
             let mut s = b[i];
-            for k in 0..i {
-                s -= self.chol[i * n + k] * b[k];
+            for (l, bk) in self.chol[i * n..i * n + i].iter().zip(&b[..i]) {
+                s -= l * bk;
             }
             b[i] = s / self.chol[i * n + i];
         }
@@ -147,8 +147,8 @@ impl Factor {
         self.solve_lower(b);
         for i in (0..n).rev() {
             let mut s = b[i];
-            for k in i + 1..n {
-                s -= self.chol[k * n + i] * b[k];
+            for (k, bk) in b.iter().enumerate().skip(i + 1) {
+                s -= self.chol[k * n + i] * bk;
             }
             b[i] = s / self.chol[i * n + i];
         }
@@ -299,7 +299,7 @@ pub fn fit_window(
         field: "interpolation",
         problem,
     };
-    if n < 2 || volts.is_empty() || volts.len() % n != 0 {
+    if n < 2 || volts.is_empty() || !volts.len().is_multiple_of(n) {
         return Err(bad(format!(
             "{} values for {n} sensor positions: need whole frames of at least 2 sensors",
             volts.len()

@@ -1,0 +1,530 @@
+//! The paper's training pipeline (issue 5) end to end: appendix-A interpolation, appendix-B
+//! rows, the trained model's behaviour, malformed recordings, determinism and the shipped model.
+//!
+//! Slow checks are `#[ignore]`d; run them with
+//! `cargo test --release --test dataset_pipeline -- --ignored`.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use cpt_arena::arena::Arena;
+use cpt_arena::dataset::{
+    self, InterpOptions, MothParams, Recording, TrialSeeds, fit_window, rows, run_trial,
+};
+use cpt_arena::gp::{FitOptions, GpModel, io};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cpt-arena"));
+    c.current_dir(root());
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tunnel() -> Arena {
+    Arena::load(root().join("arenas/tunnel-open.toml")).unwrap()
+}
+
+/// A short trial (the first 20 s of one moth) with the plume established.
+fn short_trial() -> Recording {
+    let mut arena = tunnel();
+    arena.time_limit_s = 20.0;
+    let seeds = TrialSeeds {
+        plume: 11,
+        array: 12,
+        moth: 13,
+    };
+    run_trial(&arena, &MothParams::default(), seeds)
+        .unwrap()
+        .recording
+}
+
+#[test]
+fn interpolation_returns_each_sensors_value_and_is_bounded_between_sensors() {
+    let arena = tunnel();
+    let array = arena.sensor_array.as_ref().unwrap();
+    let pos = array.positions();
+    let n = pos.len();
+    let rec = short_trial();
+    let opts = InterpOptions::default();
+    let (mut at_sensor, mut at_sensor_ok) = (0, 0);
+    let (mut between, mut between_ok) = (0, 0);
+    let mut worst_out_v: f64 = 0.0;
+    for w in 0..(rec.len() / 15) {
+        let frames = &rec.volts[w * 15 * n..(w + 1) * 15 * n];
+        let gp = fit_window(&pos, frames, &opts).unwrap();
+        // the white noise the window's fit found, in volts, plus one ADC step
+        let noise_v = gp.scale_v * gp.kernel.noise_level.sqrt() + array.sensor.lsb_v();
+        for f in 0..15 {
+            let v = &frames[f * n..(f + 1) * n];
+            for (i, p) in pos.iter().enumerate() {
+                let (m, _) = gp.predict(f, p.0, p.1);
+                at_sensor += 1;
+                if (m - v[i]).abs() <= 3.0 * noise_v {
+                    at_sensor_ok += 1;
+                }
+            }
+            // the centre of every grid cell (4 sensors), and the midpoint of every x-edge
+            let (nx, ny) = (array.x_m.len(), array.y_m.len());
+            for ix in 0..nx - 1 {
+                for iy in 0..ny - 1 {
+                    let corners = [
+                        ix * ny + iy,
+                        ix * ny + iy + 1,
+                        (ix + 1) * ny + iy,
+                        (ix + 1) * ny + iy + 1,
+                    ];
+                    let lo = corners.iter().map(|&k| v[k]).fold(f64::INFINITY, f64::min);
+                    let hi = corners
+                        .iter()
+                        .map(|&k| v[k])
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let cx = 0.5 * (array.x_m[ix] + array.x_m[ix + 1]);
+                    let cy = 0.5 * (array.y_m[iy] + array.y_m[iy + 1]);
+                    let (m, _) = gp.predict(f, cx, cy);
+                    between += 1;
+                    let out = (lo - m).max(m - hi).max(0.0);
+                    worst_out_v = worst_out_v.max(out);
+                    if out <= 2.0 * noise_v {
+                        between_ok += 1;
+                    }
+                }
+            }
+        }
+    }
+    let frac_at = at_sensor_ok as f64 / at_sensor as f64;
+    let frac_between = between_ok as f64 / between as f64;
+    eprintln!(
+        "at sensors {frac_at:.3} of {at_sensor} within 3 noise sd; cell centres {frac_between:.3} \
+         of {between} within the corners' range +- 2 noise sd (worst {worst_out_v:.3} V out)"
+    );
+    assert!(frac_at >= 0.99, "{frac_at}");
+    assert!(frac_between >= 0.97, "{frac_between}");
+    // and never far out: a tenth of a volt is a large part of the clean-air-to-plume swing
+    assert!(worst_out_v < 0.1, "{worst_out_v}");
+}
+
+#[test]
+fn interpolation_of_a_smooth_field_is_smooth_and_of_a_constant_is_that_constant() {
+    let arena = tunnel();
+    let pos = arena.sensor_array.as_ref().unwrap().positions();
+    // a Gaussian blob (a puff) over the array and a constant frame
+    let blob: Vec<f64> = pos
+        .iter()
+        .map(|p| {
+            0.12 + 0.4 * (-((p.0 - 0.2).powi(2) + p.1.powi(2)) / (2.0 * 0.06f64.powi(2))).exp()
+        })
+        .collect();
+    let mut frames = blob.clone();
+    frames.extend(std::iter::repeat_n(0.2, pos.len()));
+    let gp = fit_window(&pos, &frames, &InterpOptions::default()).unwrap();
+    for (x, y) in [(0.175, 0.025), (0.225, -0.025), (0.325, 0.0)] {
+        let truth = 0.12 + 0.4 * (-((x - 0.2f64).powi(2) + y * y) / (2.0 * 0.06f64.powi(2))).exp();
+        let (m, _) = gp.predict(0, x, y);
+        assert!((m - truth).abs() < 0.03, "({x}, {y}): {m} against {truth}");
+        let (c, _) = gp.predict(1, x, y);
+        assert!((c - 0.2).abs() < 1e-6, "{c}");
+    }
+}
+
+#[test]
+fn wind_frame_turns_with_the_fan() {
+    // fan along +x: the tunnel's own frame
+    let (a, b) = rows::to_wind_frame(-0.01, 0.002, 0.0);
+    assert!((a + 0.01).abs() < 1e-15 && (b - 0.002).abs() < 1e-15);
+    // fan along +y: a step toward -y is upwind (dx < 0); a step toward +x is to the right
+    let (a, b) = rows::to_wind_frame(0.0, -0.01, std::f64::consts::FRAC_PI_2);
+    assert!((a + 0.01).abs() < 1e-12 && b.abs() < 1e-12);
+    let (a, b) = rows::to_wind_frame(0.01, 0.0, std::f64::consts::FRAC_PI_2);
+    assert!(a.abs() < 1e-12 && (b + 0.01).abs() < 1e-12);
+    // rows: four lags and p_t - p_{t-3}
+    let c = [0.1, 0.2, 0.3, 0.4, 0.5];
+    let x = [0.5, 0.49, 0.48, 0.47, 0.46];
+    let y = [0.0; 5];
+    let r = rows::trial_rows(&c, &x, &y, 0.0);
+    assert_eq!(r.len(), 2);
+    assert_eq!(r[0][..4], [0.4, 0.3, 0.2, 0.1]);
+    assert!((r[0][4] + 0.03).abs() < 1e-12 && r[0][5] == 0.0);
+}
+
+#[test]
+fn half_the_trials_are_chosen_among_the_successful_ones() {
+    let success = [
+        true, false, true, true, false, true, true, true, false, true,
+    ];
+    let chosen = dataset::select_trials(&success, 5);
+    assert_eq!(chosen.len(), 5);
+    assert!(chosen.iter().all(|&i| success[i]));
+    assert!(chosen.windows(2).all(|w| w[0] < w[1]));
+    // fewer successes than half: all of them
+    let chosen = dataset::select_trials(&[true, false, false, false, false, false], 5);
+    assert_eq!(chosen, vec![0]);
+}
+
+/// Rows of the committed training set (seed 1, the shipped model's).
+fn fixture_rows() -> (Vec<f64>, usize, Vec<f64>) {
+    io::read_training_csv(&root().join("tests/fixtures/dataset/moth-gp-training.csv")).unwrap()
+}
+
+#[test]
+fn training_rows_have_the_right_shape_units_and_moth_speeds() {
+    let text = std::fs::read_to_string(root().join("tests/fixtures/dataset/moth-gp-training.csv"))
+        .unwrap();
+    assert!(text.starts_with("c0,c1,c2,c3,dx,dy\n"));
+    let (x, d, y) = fixture_rows();
+    assert_eq!(d, 4);
+    let n = x.len() / 4;
+    assert_eq!(y.len(), 2 * n);
+    assert_eq!(n, dataset::DEFAULT_MAX_ROWS);
+    // inputs are MiCS5524 voltages: clean air ~0.12 V, never below the array's cleanest
+    // sensor or above the 5 V supply
+    assert!(x.iter().all(|&v| (0.0..5.0).contains(&v)));
+    // outputs are metres over three 15 Hz frames (0.2 s): moth speeds, never more than a surge
+    let span_s = 3.0 / 15.0;
+    let speeds: Vec<f64> = y
+        .chunks_exact(2)
+        .map(|d| d[0].hypot(d[1]) / span_s)
+        .collect();
+    let mean = speeds.iter().sum::<f64>() / n as f64;
+    let max = speeds.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "row speeds: mean {:.1} mm/s, max {:.1} mm/s",
+        mean * 1e3,
+        max * 1e3
+    );
+    assert!((0.005..0.02).contains(&mean), "mean speed {mean} m/s");
+    assert!(max < 0.06, "max speed {max} m/s");
+    // successful trials walk upwind: dx (downwind) is negative on average
+    let mean_dx = y.chunks_exact(2).map(|d| d[0]).sum::<f64>() / n as f64;
+    assert!(mean_dx < 0.0, "{mean_dx}");
+}
+
+/// The one command sequence that regenerates the shipped model, from the committed training CSV.
+#[test]
+fn shipped_model_is_regenerated_bit_for_bit_from_the_committed_training_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("model.json");
+    let o = run(&[
+        "train",
+        "--data",
+        "tests/fixtures/dataset/moth-gp-training.csv",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let made = std::fs::read(&out).unwrap();
+    let shipped = std::fs::read(root().join("robots/moth-gp.json")).unwrap();
+    assert!(
+        made == shipped,
+        "robots/moth-gp.json differs from `cpt-arena train --data tests/fixtures/dataset/moth-gp-training.csv`"
+    );
+
+    // and the model behaves like a moth: after a strong rising hit it goes upwind on average;
+    // in clean air it moves with a spread much larger than its mean
+    let model = GpModel::load(&root().join("robots/moth-gp.json")).unwrap();
+    let (x, _, _) = fixture_rows();
+    let rising: Vec<f64> = x
+        .chunks_exact(4)
+        .filter(|c| c[0] - c[3] > 0.1)
+        .flatten()
+        .copied()
+        .collect();
+    let clean: Vec<f64> = x
+        .chunks_exact(4)
+        .filter(|c| c.iter().all(|&v| v < 0.2))
+        .flatten()
+        .copied()
+        .collect();
+    assert!(rising.len() >= 4 * 30 && clean.len() >= 4 * 30);
+    let mean_of = |q: &[f64]| {
+        let p = model.predict_batch(q, faer::Par::Seq).unwrap();
+        let k = p.len() as f64;
+        let mdx = p.iter().map(|p| p.mean[0]).sum::<f64>() / k;
+        let mdy = p.iter().map(|p| p.mean[1]).sum::<f64>() / k;
+        let sd = p.iter().map(|p| p.std[0].hypot(p.std[1])).sum::<f64>() / k;
+        (mdx, mdy, sd)
+    };
+    let (rdx, rdy, _) = mean_of(&rising);
+    let (cdx, cdy, csd) = mean_of(&clean);
+    // a hand-made rising hit, clean air to the plume's level within four frames
+    let hit = model.predict(&[0.45, 0.35, 0.25, 0.15]).unwrap();
+    eprintln!(
+        "rising: dx {rdx:.5} dy {rdy:.5} m; clean: dx {cdx:.5} dy {cdy:.5} sd {csd:.5} m; \
+         hit: {:?}",
+        hit.mean
+    );
+    assert!(rdx < 0.0 && rdx.abs() > rdy.abs(), "rising: {rdx} {rdy}");
+    assert!(hit.mean[0] < 0.0, "{:?}", hit.mean);
+    assert!(rdx < cdx, "a hit drives it further upwind than clean air");
+    let clean_mean = cdx.hypot(cdy);
+    assert!(
+        csd > 3.0 * clean_mean,
+        "clean air: mean {clean_mean}, spread {csd}"
+    );
+    assert!(csd > 0.001, "clean air spread {csd} m over 0.2 s");
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap();
+}
+
+fn good_recording(n_sensors: usize, frames: usize) -> String {
+    let mut s = String::from("frame,t_s,x_m,y_m,heading_rad");
+    for i in 0..n_sensors {
+        s.push_str(&format!(",s{i:02}"));
+    }
+    s.push('\n');
+    for f in 0..frames {
+        s.push_str(&format!(
+            "{f},{:.4},{:.4},0,3.14159",
+            f as f64 / 15.0,
+            0.5 - 0.002 * f as f64
+        ));
+        for i in 0..n_sensors {
+            s.push_str(&format!(",{}", 0.12 + 0.01 * ((i + f) % 5) as f64));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn build(dir: &Path) -> Output {
+    run(&[
+        "dataset",
+        "build",
+        "--recordings",
+        dir.to_str().unwrap(),
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        dir.join("training.csv").to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn malformed_recordings_are_refused_with_a_clear_error_and_exit_code_2() {
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "missing column",
+            good_recording(27, 20)
+                .replacen("y_m,", "", 1)
+                .replace(",0,3.14159", ",3.14159"),
+            "missing column `y_m`",
+        ),
+        (
+            "non-monotonic time",
+            {
+                let g = good_recording(27, 20);
+                let mut lines: Vec<String> = g.lines().map(str::to_string).collect();
+                lines[6] = lines[6].replacen(",0.3333,", ",0.1000,", 1);
+                lines.join("\n") + "\n"
+            },
+            "line 7, column `t_s`: 0.1 does not increase after 0.2667",
+        ),
+        (
+            "sensor count",
+            good_recording(26, 20),
+            "26 sensor columns (s00..), but the arena",
+        ),
+        (
+            "not a number",
+            good_recording(27, 20).replacen(",0.13,", ",abc,", 1),
+            "is not a finite number",
+        ),
+    ];
+    for (what, text, expect) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        write(&dir.path().join("trial.csv"), &text);
+        let o = build(dir.path());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(expect), "{what}: {err}");
+        assert!(err.contains("trial.csv"), "{what}: names the file: {err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        assert_eq!(err.lines().count(), 1, "{what}: one line: {err}");
+    }
+    // a well-formed recording that never reaches the source: a clear error too
+    let dir = tempfile::tempdir().unwrap();
+    write(&dir.path().join("trial.csv"), &good_recording(27, 20));
+    let o = build(dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("reached the source"), "{}", stderr(&o));
+}
+
+fn synth(out: &Path, threads: &str) -> Output {
+    bin()
+        .env("RAYON_NUM_THREADS", threads)
+        .args([
+            "dataset",
+            "synth",
+            "--arena",
+            "arenas/tunnel-open.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--moths",
+            "3",
+            "--trials-per-moth",
+            "2",
+            "--seed",
+            "4",
+            "--max-rows",
+            "200",
+        ])
+        .output()
+        .unwrap()
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().display().to_string();
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let oa = synth(a.path(), "1");
+    assert!(oa.status.success(), "{}", stderr(&oa));
+    let ob = synth(b.path(), "2");
+    assert!(ob.status.success(), "{}", stderr(&ob));
+    let (fa, fb) = (files(a.path()), files(b.path()));
+    assert_eq!(
+        fa.len(),
+        3 * 2 * 2 + 2,
+        "{:?}",
+        fa.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((na, ba), (nb, bb)) in fa.iter().zip(&fb) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between 1 and 2 threads");
+    }
+    // `dataset build` on the recordings gives synth's training.csv byte for byte
+    let out = a.path().join("rebuilt.csv");
+    let o = run(&[
+        "dataset",
+        "build",
+        "--recordings",
+        a.path().join("recordings").to_str().unwrap(),
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--max-rows",
+        "200",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(&out).unwrap() == std::fs::read(a.path().join("training.csv")).unwrap());
+    // and the model trained from it is the same twice
+    let (m1, m2) = (a.path().join("m1.json"), a.path().join("m2.json"));
+    for m in [&m1, &m2] {
+        let o = run(&[
+            "train",
+            "--data",
+            out.to_str().unwrap(),
+            "--out",
+            m.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(std::fs::read(&m1).unwrap() == std::fs::read(&m2).unwrap());
+    // summary.json states the rows kept and the success rate
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("summary.json")).unwrap()).unwrap();
+    assert!(s["rows_kept"].as_u64().unwrap() <= 200);
+    assert_eq!(s["success"]["trials"].as_u64(), Some(6));
+    let _ = FitOptions::default();
+}
+
+/// The whole shipped pipeline: `cpt-arena dataset synth --arena arenas/tunnel-open.toml --out
+/// DIR` gives the committed training set byte for byte, and `cpt-arena train` on it the
+/// shipped model. Run with `cargo test --release --test dataset_pipeline -- --ignored`.
+#[test]
+#[ignore = "the full pipeline: about 10 s in release, minutes in debug"]
+fn full_pipeline_regenerates_the_committed_training_set_and_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "dataset",
+        "synth",
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let made = std::fs::read(dir.path().join("training.csv")).unwrap();
+    let committed =
+        std::fs::read(root().join("tests/fixtures/dataset/moth-gp-training.csv")).unwrap();
+    assert!(
+        made == committed,
+        "training.csv differs from the committed fixture"
+    );
+    let m = dir.path().join("model.json");
+    let o = run(&[
+        "train",
+        "--data",
+        dir.path().join("training.csv").to_str().unwrap(),
+        "--out",
+        m.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::read(&m).unwrap() == std::fs::read(root().join("robots/moth-gp.json")).unwrap()
+    );
+}
+
+/// The success rate over many moths: near the paper's 80 % (16 of 20).
+/// Run with `cargo test --release --test dataset_pipeline -- --ignored`.
+#[test]
+#[ignore = "200 trials: about 25 s in release"]
+fn synthetic_moths_succeed_near_the_papers_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "dataset",
+        "synth",
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--moths",
+        "100",
+        "--seed",
+        "8",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
+    let (lo, hi) = (
+        s["success"]["wilson_95"][0].as_f64().unwrap(),
+        s["success"]["wilson_95"][1].as_f64().unwrap(),
+    );
+    let speed = s["mean_speed_mps"].as_f64().unwrap();
+    eprintln!("{}: {lo:.2}-{hi:.2}, {speed:.4} m/s", s["success"]);
+    assert!(
+        lo <= 0.8 && 0.8 <= hi,
+        "the paper's 80 % is outside {lo}-{hi}"
+    );
+    assert!((0.008..0.016).contains(&speed), "{speed}");
+}
