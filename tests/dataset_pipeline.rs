@@ -358,6 +358,17 @@ fn malformed_recordings_are_refused_with_a_clear_error_and_exit_code_2() {
     let o = build(dir.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("reached the source"), "{}", stderr(&o));
+    // an arena without a sensor array
+    let o = run(&[
+        "dataset",
+        "synth",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no sensor array"), "{}", stderr(&o));
 }
 
 fn synth(out: &Path, threads: &str) -> Output {

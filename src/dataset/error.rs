@@ -9,11 +9,10 @@ use crate::gp::GpError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DatasetError {
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The csv crate could not read a record (its message names the record and line).
     #[error("{}: {message}", path.display())]
@@ -96,10 +95,10 @@ pub enum DatasetError {
 }
 
 impl DatasetError {
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         DatasetError::Io {
             path: path.into(),
-            source,
+            cause,
         }
     }
 }

@@ -190,6 +190,8 @@ pub struct TrialOutcome {
     pub path_length_m: f64,
     /// Hits (rising edges on either antenna).
     pub hits: u64,
+    /// Time of the first hit, s (the behaviour answers `reaction_delay_s` later).
+    pub first_hit_s: Option<f64>,
     /// The start pose used.
     pub start: Pose2,
 }
@@ -243,6 +245,7 @@ pub fn run_trial(
     let mut pending: VecDeque<(f64, f64)> = VecDeque::new();
     let mut ppm = [0.0; 2];
     let (mut path, mut hits) = (0.0, 0u64);
+    let mut first_hit_s = None;
     let mut success = false;
     let mut t = 0.0;
     for i in 0..=steps_total {
@@ -290,6 +293,7 @@ pub fn run_trial(
         }
         if edge[0] || edge[1] {
             hits += 1;
+            first_hit_s.get_or_insert(t);
             let side = match edge {
                 [true, false] => 1.0,
                 [false, true] => -1.0,
@@ -330,6 +334,7 @@ pub fn run_trial(
         time_s: t,
         path_length_m: path,
         hits,
+        first_hit_s,
         start,
     })
 }
