@@ -539,3 +539,43 @@ fn synthetic_moths_succeed_near_the_papers_rate() {
     );
     assert!((0.008..0.016).contains(&speed), "{speed}");
 }
+
+/// A tunnel whose fan blows along +y: the rows come out in the wind frame all the same
+/// (upwind = negative dx), so a model trained in any tunnel drives the robot upwind.
+#[test]
+fn rows_are_in_the_wind_frame_whatever_the_fan_direction() {
+    let base = tunnel();
+    let mut rot = base.rotated_about_source(std::f64::consts::FRAC_PI_2);
+    // the grid turns with the tunnel: (x, y) -> (-y, x)
+    let a = base.sensor_array.clone().unwrap();
+    let mut grid = a.clone();
+    grid.x_m = a.y_m.iter().rev().map(|y| -y).collect();
+    grid.y_m = a.x_m.clone();
+    rot.sensor_array = Some(grid);
+    rot.time_limit_s = 150.0;
+    rot.validate().unwrap();
+    assert!((rot.wind.direction_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    let moth = MothParams::default();
+    let recs: Vec<(String, Recording)> = (0..4)
+        .map(|i| {
+            let s = TrialSeeds {
+                plume: 40 + i,
+                array: 50 + i,
+                moth: 60 + i,
+            };
+            (
+                format!("t{i}"),
+                run_trial(&rot, &moth, s).unwrap().recording,
+            )
+        })
+        .collect();
+    let built = dataset::build_training(&rot, &recs, &dataset::BuildOptions::default()).unwrap();
+    assert!(built.success.successes >= 1);
+    let n = built.rows.len() as f64;
+    let mdx = built.rows.iter().map(|r| r[4]).sum::<f64>() / n;
+    let mdy = built.rows.iter().map(|r| r[5]).sum::<f64>() / n;
+    eprintln!("fan along +y: mean dx {mdx:.5} m, dy {mdy:.5} m over {n} rows");
+    // upwind progress (0.45 m in < 150 s) shows as negative dx; the cross-wind mean is small
+    assert!(mdx < -1e-4, "{mdx}");
+    assert!(mdy.abs() < mdx.abs(), "{mdy} against {mdx}");
+}
