@@ -255,7 +255,9 @@ pub fn run_trial(
         let frame_due = t + 1e-9 >= next_frame as f64 / CAMERA_HZ;
         let mut at_source = false;
         if frame_due {
-            rec.push(next_frame, t, (x, y, th), array.volts());
+            // heading wrapped to (-pi, pi] for the file
+            let heading = th.sin().atan2(th.cos());
+            rec.push(next_frame, t, (x, y, heading), array.volts());
             next_frame += 1;
             at_source = arena.distance_to_source(x, y) <= arena.success_radius_m;
         }
