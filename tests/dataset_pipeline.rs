@@ -10,7 +10,7 @@ use cpt_arena::arena::Arena;
 use cpt_arena::dataset::{
     self, InterpOptions, MothParams, Recording, TrialSeeds, fit_window, rows, run_trial,
 };
-use cpt_arena::gp::{FitOptions, GpModel, io};
+use cpt_arena::gp::{GpModel, io};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -466,7 +466,6 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
         serde_json::from_slice(&std::fs::read(a.path().join("summary.json")).unwrap()).unwrap();
     assert!(s["rows_kept"].as_u64().unwrap() <= 200);
     assert_eq!(s["success"]["trials"].as_u64(), Some(6));
-    let _ = FitOptions::default();
 }
 
 /// The whole shipped pipeline: `cpt-arena dataset synth --arena arenas/tunnel-open.toml --out
