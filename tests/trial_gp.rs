@@ -1,6 +1,6 @@
-//! The GP controller in closed loop, with a small synthetic model (upwind after a rising
-//! signal, a wide spread otherwise): wind-frame invariance under rotation of the arena, and the
-//! checks on the model's inputs.
+//! The GP controller in closed loop: with a small synthetic model (upwind after a rising signal,
+//! a wide spread otherwise) for determinism and the checks on the model's inputs, and with the
+//! shipped model for wind-frame invariance under rotation of the arena.
 use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
@@ -64,7 +64,7 @@ fn gp_controller_is_deterministic_and_starts_with_a_random_walk() {
 #[test]
 fn rotating_the_arena_keeps_the_success_rate() {
     let tmp = tempfile::tempdir().unwrap();
-    let model = synthetic_model(4, tmp.path());
+    let model = root().join("robots/moth-gp.json");
     let base = cpt_arena::arena::Arena::load(root().join("arenas/robot-open.toml")).unwrap();
     let mut counts = Vec::new();
     for quarter in [0, 1, 2] {
@@ -72,7 +72,7 @@ fn rotating_the_arena_keeps_the_success_rate() {
         let path = tmp.path().join(format!("rot{quarter}.toml"));
         std::fs::write(&path, arena.to_toml_string()).unwrap();
         let setup = gp_setup(&path, &model).unwrap();
-        let successes = (0..24)
+        let successes = (0..40)
             .filter(|&i| setup.run(7, i, false).unwrap().result.outcome == Outcome::Success)
             .count();
         counts.push(successes);

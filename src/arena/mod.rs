@@ -464,7 +464,7 @@ impl Arena {
     }
 
     /// The arena rotated by `angle_rad` about the source: field corners, fan, starts and obstacles
-    /// turn together. The field becomes the bounding box of the rotated rectangle, so use angles
+    /// turn together (the wind-tunnel sensor array, if any, is dropped). The field becomes the bounding box of the rotated rectangle, so use angles
     /// that are multiples of 90 degrees to keep the same area.
     pub fn rotated_about_source(&self, angle_rad: f64) -> Arena {
         let (s, c) = angle_rad.sin_cos();
@@ -502,6 +502,9 @@ impl Arena {
         for o in &mut out.obstacles {
             *o = o.rotated_about(ox, oy, angle_rad);
         }
+        // The wind tunnel's floor array is a grid on the tunnel's own axes; a rotated arena is
+        // for closed-loop trials and carries none.
+        out.sensor_array = None;
         out.name = format!("{}-rot{:.0}", self.name, angle_rad.to_degrees());
         out.origin = None;
         out

@@ -7,11 +7,10 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum GpError {
     /// A file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A CSV file is malformed (the csv crate's message carries the record and line).
     #[error("{path}: {message}")]

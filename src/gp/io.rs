@@ -46,9 +46,9 @@ fn read_table(
     with_outputs: bool,
     expected_d: Option<usize>,
 ) -> Result<(Vec<f64>, usize, Vec<f64>), GpError> {
-    let file = std::fs::File::open(path).map_err(|source| GpError::Io {
+    let file = std::fs::File::open(path).map_err(|cause| GpError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let mut rdr = csv::ReaderBuilder::new()
         .flexible(true)
@@ -187,17 +187,17 @@ impl GpModel {
 
     /// Writes the model file.
     pub fn save(&self, path: &Path) -> Result<(), GpError> {
-        std::fs::write(path, self.to_json()).map_err(|source| GpError::Io {
+        crate::util::write_atomic(path, self.to_json().as_bytes()).map_err(|cause| GpError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })
     }
 
     /// Reads a model file written by [`Self::save`] and rebuilds the factor.
     pub fn load(path: &Path) -> Result<Self, GpError> {
-        let text = std::fs::read_to_string(path).map_err(|source| GpError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| GpError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         Self::from_json(&text, path)
     }
