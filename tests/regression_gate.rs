@@ -1,0 +1,70 @@
+//! The repository's own regression gate, small and exact: a fixed batch per controller in
+//! `robot-open` and its success count, pinned. The trials are deterministic, so any change of a
+//! count is a change in behaviour: if it is intended, update the count and say why in the commit.
+//!
+//! The larger, statistical gate (run before a release; see the README):
+//! `cargo run --release -- batch --arena arenas/robot-open.toml --controller gp --trials 200
+//! --seed 1 --out /tmp/candidate && cargo run --release -- compare tests/baselines/robot-open-gp
+//! /tmp/candidate` exits 1 when the candidate is worse than the committed baseline.
+use std::path::PathBuf;
+
+use cpt_arena::experiment::{ControllerKind, Setup};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+const TRIALS: u64 = 12;
+const SEED: u64 = 3;
+
+/// (controller, successes of TRIALS) on the shipped files.
+const PINNED: [(ControllerKind, usize); 4] = [
+    (ControllerKind::Gp, GP),
+    (ControllerKind::Pmoth, PMOTH),
+    (ControllerKind::Casting, CASTING),
+    (ControllerKind::Random, RANDOM),
+];
+const GP: usize = 6;
+const PMOTH: usize = 12;
+const CASTING: usize = 11;
+const RANDOM: usize = 0;
+
+#[test]
+fn each_controller_keeps_its_exact_success_count() {
+    let model = root().join("robots/moth-gp.json");
+    let mut got = Vec::new();
+    for (kind, _) in PINNED {
+        let setup = Setup::load_with_model(
+            &root().join("arenas/robot-open.toml"),
+            &root().join("robots/mecanum.urdf"),
+            kind,
+            (kind == ControllerKind::Gp).then_some(model.as_path()),
+            None,
+        )
+        .unwrap();
+        let successes = (0..TRIALS)
+            .filter(|&i| setup.run(SEED, i, false).unwrap().is_success())
+            .count();
+        got.push((kind, successes));
+    }
+    assert_eq!(
+        got,
+        PINNED.to_vec(),
+        "success counts of {TRIALS} trials, seed {SEED}"
+    );
+}
+
+#[test]
+fn the_committed_baseline_passes_its_own_gate() {
+    let base = root().join("tests/baselines/robot-open-gp");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["compare", base.to_str().unwrap(), base.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
