@@ -28,7 +28,7 @@ pub enum DatasetCommand {
 
 #[derive(Debug, Args)]
 pub struct SynthArgs {
-    /// Wind-tunnel arena with a [sensor_array] table (arenas/tunnel-open.toml).
+    /// Wind-tunnel arena with a `[sensor_array]` table (arenas/tunnel-open.toml).
     #[arg(long)]
     pub arena: PathBuf,
     /// Output directory: recordings/*.csv (+ .json), training.csv, summary.json.
@@ -53,7 +53,7 @@ pub struct BuildArgs {
     /// Directory of recording CSVs (frame,t_s,x_m,y_m,heading_rad,s00..; see the README).
     #[arg(long)]
     pub recordings: PathBuf,
-    /// The arena the recordings were made in (its [sensor_array] gives the sensor positions).
+    /// The arena the recordings were made in (its `[sensor_array]` gives the sensor positions).
     #[arg(long)]
     pub arena: PathBuf,
     /// Training CSV to write (c0,c1,c2,c3,dx,dy).

@@ -17,7 +17,7 @@ pub struct CastingParams {
     /// Walking speed at moth scale [ours: the surge speed, 26 mm/s].
     pub speed_mps: f64,
     /// In the plume when, during a tick, the sensor voltage rises at least this much above its
-    /// minimum over the last `hit_window_s` [ours].
+    /// minimum over the last `hit_window_s` \[ours].
     pub hit_rise_v: f64,
     pub hit_window_s: f64,
 }

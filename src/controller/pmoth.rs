@@ -17,16 +17,16 @@ pub struct PMothParams {
     pub surge_s: f64,
     /// Surge speed [lit: 26 mm/s].
     pub surge_speed_mps: f64,
-    /// Turn rate while curving toward the hit side during a surge (rad/s) [ours].
+    /// Turn rate while curving toward the hit side during a surge (rad/s) \[ours].
     pub surge_curve_radps: f64,
     /// Pivot-turn rate of zigzag and loop [lit: about 1 rad/s].
     pub turn_rate_radps: f64,
     /// Durations of the zigzag's pivot turns [lit: 1.2, 1.9, 2.1 s].
     pub zigzag_s: [f64; 3],
     /// A hit is a rise of the sensor voltage by at least this much above its minimum over the
-    /// last `hit_window_s` (robot; a rising edge as the paper counts them) [ours].
+    /// last `hit_window_s` (robot; a rising edge as the paper counts them) \[ours].
     pub hit_rise_v: f64,
-    /// Window of that minimum, s [ours].
+    /// Window of that minimum, s \[ours].
     pub hit_window_s: f64,
 }
 

@@ -18,7 +18,7 @@
 //! Outside the grid (the moth starts at x = 0.5 m, the grid ends at 0.45 m) the GP
 //! extrapolates, and with a large signal variance it can overshoot (below clean air in 3-5 %
 //! of the frames of a trial, nearly all beyond the grid's ends): [`interpolate_recording`]
-//! therefore clamps each value to the range of its frame's sensors [ours], so the stimulus
+//! therefore clamps each value to the range of its frame's sensors \[ours], so the stimulus
 //! stays a voltage the array could have read. Between sensors no clamp is needed (see the
 //! tests).
 use basin::{BoxConstraints, CostFunction, Executor, Gradient, LbfgsState, Lbfgsb};

@@ -6,7 +6,7 @@
 //! through `hit_threshold_ppm` (re-armed below half of it), on that antenna's side, and reaches
 //! the behaviour `reaction_delay_s` later [paper: 0.3 s]. The moth slides along the tunnel's
 //! walls and never enters an obstacle. Each moth draws its own speeds, turn rates, durations and
-//! threshold ([`MothParams::draw`]); the camera records it at 15 Hz [paper] together with the
+//! threshold ([`MothParams::draw`]); the camera records it at 15 Hz \[paper] together with the
 //! array's voltages.
 use std::collections::VecDeque;
 
@@ -47,7 +47,7 @@ pub struct MothParams {
     pub antenna_length_m: f64,
     /// Angle of each antenna from the heading, rad [ours: 0.6].
     pub antenna_angle_rad: f64,
-    /// A hit is a rise of one antenna's concentration through this level, ppm [ours].
+    /// A hit is a rise of one antenna's concentration through this level, ppm \[ours].
     pub hit_threshold_ppm: f64,
     /// Time from a hit to the response, s [paper: 0.3, Kanzaki].
     pub reaction_delay_s: f64,

@@ -23,7 +23,7 @@ const PURPOSE_START: u64 = 0x7374_7274; // "strt"
 const PURPOSE_SELECT: u64 = 0x7365_6c65; // "sele"
 const PURPOSE_CAP: u64 = 0x6361_7072; // "capr"
 
-/// Rows the default training set keeps [ours]: an exact GP fit is O(N^3); at 1500 rows
+/// Rows the default training set keeps \[ours]: an exact GP fit is O(N^3); at 1500 rows
 /// `cpt-arena train` takes a few seconds in release, while the selected trials give several
 /// thousand rows.
 pub const DEFAULT_MAX_ROWS: usize = 1500;

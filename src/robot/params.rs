@@ -88,7 +88,7 @@ fn one() -> f64 {
     1.0
 }
 
-/// The PWM calibration table measured before the trials [paper]: monotone (pwm, wheel speed).
+/// The PWM calibration table measured before the trials \[paper]: monotone (pwm, wheel speed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationTable {

@@ -233,7 +233,7 @@ pub struct SampleClock {
 }
 
 impl SampleClock {
-    /// A clock whose first tick comes at t = 0 (on the first [`SampleClock::advance`]).
+    /// A clock whose first tick comes at t = 0 (on the first [`SampleClock::due_then_advance`]).
     pub fn new(period_s: f64) -> SampleClock {
         SampleClock {
             period_s,
