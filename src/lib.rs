@@ -1,16 +1,27 @@
-//! cpt-arena: a simulator in which a Mecanum-wheeled robot traces a chemical plume to its source.
+#![doc = include_str!("../README.md")]
 //!
-//! Module map (data flows one way, top to bottom):
+//! # Module map
+//!
+//! Data flows one way through a trial, top to bottom:
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
 //! - [`plume`]: the wind (fan, meander, flow round obstacles) and the odour filaments (ppm).
 //! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge counts.
+//! - [`controller`]: strategies: samples in, a body-frame motion out (GP, P-Moth, Casting, random).
+//! - [`robot`]: the robot from URDF + TOML, feedforward loop, motors, Mecanum wheels that slip.
+//! - [`world`]: the rapier2d world of one trial (walls, obstacles, the chassis), `drive`, `calibrate`.
+//! - [`trial`]: one trial, from (arena, robot, controller, seeds) to an outcome and its metrics.
+//!
+//! Around it:
 //! - [`gp`]: Gaussian-process regression (MODELS.md section 7): fit, predict, sample, model files.
 //! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth, appendices A-B.
+//! - [`experiment`]: batches, comparisons, sweeps, statistics; [`report`]: SVG figures.
+//! - [`formats`]: every file format, with examples; [`cli`]: the `cpt-arena` command line.
 pub mod arena;
 pub mod cli;
 pub mod controller;
 pub mod dataset;
 pub mod experiment;
+pub mod formats;
 pub mod gp;
 pub mod plume;
 pub mod report;

@@ -1,0 +1,186 @@
+//! Reference of every file format users touch, each with an example that a doctest parses.
+//! Units are SI throughout (m, s, rad, V, kg); names carry them.
+//!
+//! # Arena TOML (`arenas/*.toml`)
+//!
+//! The field, its boundary, the source, start poses, the fan, the valve schedule, obstacles,
+//! the success rule, the clocks and (optionally) the plume's parameters and the wind tunnel's
+//! sensor array. Unknown keys are refused. See [`crate::arena::Arena`].
+//!
+//! ```
+//! let text = r#"
+//! name = "lab"
+//! success_radius_m = 0.25     # m, from the robot centre to the source
+//! time_limit_s = 300.0        # s
+//! [field]
+//! x_min_m = -0.15
+//! x_max_m = 1.65
+//! y_min_m = -0.675
+//! y_max_m = 0.675
+//! boundary = "open"           # or "walls"
+//! [source]
+//! x_m = 0.0
+//! y_m = 0.0
+//! [[start]]                   # repeat for several start poses
+//! x_m = 1.5
+//! y_m = 0.0
+//! heading_rad = 3.141592653589793
+//! [wind]
+//! speed_mps = 0.85
+//! direction_rad = 0.0         # the direction the air flows toward
+//! [emission]
+//! period_s = 1.0
+//! open_s = 0.2
+//! [[obstacle]]
+//! shape = "box"
+//! x_m = 0.8
+//! y_m = 0.2
+//! size_x_m = 0.1
+//! size_y_m = 0.3
+//! angle_rad = 0.5
+//! [steps]                     # each a whole multiple of physics_s
+//! physics_s = 0.005
+//! plume_s = 0.005
+//! sensor_s = 0.1
+//! control_s = 0.4
+//! [plume]                     # optional; every field has a default
+//! diffusivity_m2ps = 0.002
+//! "#;
+//! let arena = cpt_arena::arena::Arena::from_toml_str(text, "lab.toml")?;
+//! assert_eq!(arena.obstacles.len(), 1);
+//! assert_eq!(arena.steps.physics_steps_in(arena.steps.control_s), 80);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Robot TOML (beside the URDF)
+//!
+//! What URDF cannot hold. `urdf` is relative to the TOML; `[sensor]` may be left out (the
+//! defaults of MODELS.md section 5). See [`crate::robot::RobotParams`].
+//!
+//! ```
+//! let text = r#"
+//! urdf = "mecanum.urdf"
+//! sensor_link = "gas_sensor"
+//! displacement_scale = 20.0          # robot m per moth m
+//! [wheels]
+//! roller_angle_rad = 0.7853981633974483
+//! mu_traction = 0.7
+//! slip_velocity_scale_mps = 0.02     # m/s of slip at which traction reaches mu N
+//! rolling_resistance = 0.08
+//! [motor]
+//! tau_s = 0.08
+//! pwm_max = 255
+//! deadband_pwm = 30
+//! max_wheel_speed_rad_s = 15.0
+//! mismatch = 1.0                     # true motor speed / the table's
+//! [calibration]                      # measured before the trials: PWM -> wheel speed
+//! pwm = [0, 30, 100, 255]
+//! wheel_speed_rad_s = [0.0, 0.0, 4.67, 15.0]
+//! [sensor]
+//! tau_rise_s = 0.3
+//! tau_decay_s = 1.5
+//! "#;
+//! let path = std::path::Path::new("robot.toml");
+//! let params = cpt_arena::robot::RobotParams::from_toml_str(text, path)?;
+//! params.validate(path)?;
+//! assert_eq!(params.calibration.pwm_for_speed(15.0), 255);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Recording CSV (wind tunnel, 15 Hz)
+//!
+//! `frame,t_s,x_m,y_m,heading_rad` (frame number, s, m, m, rad) then one column per sensor of
+//! the arena's array, `s00`..`s26`, in volts. Times strictly increase. See
+//! [`crate::dataset::recording`].
+//!
+//! ```
+//! let mut text = String::from("frame,t_s,x_m,y_m,heading_rad");
+//! for k in 0..27 { text.push_str(&format!(",s{k:02}")); }
+//! text.push('\n');
+//! for (f, x) in [(0, 0.50), (1, 0.499), (2, 0.497)] {
+//!     text.push_str(&format!("{f},{:.4},{x},0.0,3.1416", f as f64 / 15.0));
+//!     for _ in 0..27 { text.push_str(",0.122"); }
+//!     text.push('\n');
+//! }
+//! let rec = cpt_arena::dataset::Recording::parse_csv(
+//!     &text, std::path::Path::new("moth01-trial1.csv"), 27, "tunnel-open")?;
+//! assert_eq!(rec.len(), 3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Training CSV
+//!
+//! `c0,c1,c2,c3,dx,dy`: the sensor voltage at frames t, t-1, t-2, t-3 (V), then the displacement
+//! x_t - x_t-3, y_t - y_t-3 over 0.2 s (m) in the wind frame (x downwind, y left of it).
+//!
+//! ```
+//! let path = std::env::temp_dir().join(format!("training-{}.csv", std::process::id()));
+//! std::fs::write(&path, "c0,c1,c2,c3,dx,dy\n\
+//!     0.30,0.25,0.20,0.15,-0.004,0.001\n\
+//!     0.12,0.12,0.12,0.12,0.001,-0.002\n\
+//!     0.20,0.18,0.15,0.13,-0.002,0.000\n")?;
+//! let (x, d, y) = cpt_arena::gp::io::read_training_csv(&path)?;
+//! assert_eq!((d, x.len(), y.len()), (4, 12, 6));
+//! # std::fs::remove_file(&path)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Model JSON (`robots/moth-gp.json`, `gp fit`, `train`)
+//!
+//! Versioned (`"format": "cpt-arena-gp"`, `"version": 1`); holds `input_dim`, the kernel
+//! (`constant`, `length_scales`, `noise_level`), `normalize_y`, `y_mean`, `y_std`, the training
+//! data (`x_train`, `y_train`) and the fit report, enough to predict without refitting. A newer
+//! or unknown version is refused. See [`crate::gp::GpModel`].
+//!
+//! ```
+//! let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+//! let path = root.join("robots/moth-gp.json");
+//! let model = cpt_arena::gp::GpModel::from_json(&std::fs::read_to_string(&path)?, &path)?;
+//! assert_eq!(model.input_dim(), 4);
+//! let p = model.predict(&[0.3, 0.25, 0.2, 0.15])?;
+//! assert!(p.std[0] > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # `trials.jsonl` (one line per trial of a batch)
+//!
+//! Trial index, start index, seeds, outcome (`success`, `left_field`, `timeout`,
+//! `numerical_error`), time to source (s, null unless a success), end time (s), path length
+//! (m), sinuosity (path length / start-to-source distance), final distance (m), the SHA-256 of
+//! the inputs and the program version. See [`crate::experiment::batch::TrialRow`].
+//!
+//! ```
+//! let line = r#"{"index":0,"start_index":0,"seeds":{"environment":17,"controller":18},"outcome":"success","time_to_source_s":16.64,"end_time_s":16.64,"path_length_m":1.34,"sinuosity":0.89,"final_distance_m":0.2496,"inputs":{"arena":"b799","robot_urdf":"a7b1","robot_toml":"32c8"},"version":"0.1.0"}"#;
+//! let row: cpt_arena::experiment::batch::TrialRow = serde_json::from_str(line)?;
+//! assert_eq!(row.outcome, cpt_arena::trial::Outcome::Success);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # `summary.json` (end of a batch)
+//!
+//! n (trials without numerical errors), successes, rate, its 95 % Wilson interval, counts by
+//! outcome, time-to-source quartiles (s), sinuosity mean and sd, and the experiment (inputs with
+//! hashes, master seed, trials, shard, version). See [`crate::experiment::batch::Summary`].
+//!
+//! ```
+//! let text = r#"{
+//!   "n": 20, "successes": 12, "rate": 0.6, "rate_ci95": [0.3866, 0.7812],
+//!   "outcomes": {"success": 12, "timeout": 3, "left_field": 5},
+//!   "time_to_source_s": {"q1": 40.1, "median": 51.7, "q3": 62.0},
+//!   "sinuosity_mean": 3.4, "sinuosity_sd": 1.7,
+//!   "experiment": {
+//!     "program": "cpt-arena", "version": "0.1.0", "master_seed": 0, "trials": 20, "shard": null,
+//!     "inputs": {
+//!       "arena": {"path": "arenas/robot-open.toml", "sha256": "b799"},
+//!       "robot_urdf": {"path": "robots/mecanum.urdf", "sha256": "a7b1"},
+//!       "robot_toml": {"path": "robots/mecanum.toml", "sha256": "32c8"},
+//!       "controller": "gp",
+//!       "model": {"path": "robots/moth-gp.json", "sha256": "9f00"},
+//!       "displacement_scale": "20"
+//!     }
+//!   }
+//! }"#;
+//! let s: cpt_arena::experiment::batch::Summary = serde_json::from_str(text)?;
+//! assert_eq!((s.successes, s.n), (12, 20));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
