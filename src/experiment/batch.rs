@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::stats::{Z_95, mean_sd, quartiles, wilson_interval};
+use super::stats::{Z_95, mean_sd, quartiles, rate, wilson_interval};
 use super::{Inputs, Setup};
 use crate::trial::{NumericalError, Outcome, TrialSeeds};
 use crate::util::write_atomic;
@@ -185,11 +185,7 @@ impl Summary {
         Summary {
             n,
             successes,
-            rate: if n > 0 {
-                successes as f64 / n as f64
-            } else {
-                0.0
-            },
+            rate: rate(successes, n),
             rate_ci95: [lo, hi],
             outcomes,
             time_to_source_s: quartiles(&times).map(|[q1, median, q3]| Quartiles {

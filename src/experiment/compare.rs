@@ -7,7 +7,9 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::batch::{BatchError, Experiment, TrialRow, read_batch};
-use super::stats::{RateTable, Z_95, fisher_exact_worse, mcnemar_exact_worse, wilson_interval};
+use super::stats::{
+    RateTable, Z_95, fisher_exact_worse, mcnemar_exact_worse, rate, wilson_interval,
+};
 use crate::trial::Outcome;
 
 #[derive(Debug, thiserror::Error)]
@@ -68,11 +70,7 @@ fn side(dir: &Path, exp: &Experiment, rows: &[TrialRow]) -> Side {
         controller: exp.inputs.controller.clone(),
         n,
         successes,
-        rate: if n > 0 {
-            successes as f64 / n as f64
-        } else {
-            0.0
-        },
+        rate: rate(successes, n),
         rate_ci95: [lo, hi],
     }
 }

@@ -21,6 +21,11 @@ pub fn wilson_interval(k: u64, n: u64, z: f64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// k / n, or 0 for no trials.
+pub fn rate(k: u64, n: u64) -> f64 {
+    if n > 0 { k as f64 / n as f64 } else { 0.0 }
+}
+
 /// ln(k!) for k = 0..=n, by cumulative sums (exact to rounding for the sizes used here).
 fn ln_factorials(n: u64) -> Vec<f64> {
     let mut out = Vec::with_capacity(n as usize + 1);

@@ -371,6 +371,23 @@ pub fn trajectory_svg(
     out
 }
 
+/// Horizontal grid lines at 0, 20, ..., 100 % from x = `m` to `m + w`, labelled on the left.
+fn percent_grid(out: &mut String, m: f64, w: f64, py: &dyn Fn(f64) -> f64) {
+    for k in 0..=5 {
+        let y = k as f64 / 5.0;
+        let _ = writeln!(
+            out,
+            r##"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.0} %</text>"##,
+            py(y),
+            m + w,
+            py(y),
+            m - 6.0,
+            py(y) + 4.0,
+            100.0 * y
+        );
+    }
+}
+
 /// One series of a rate chart: (x, rate, low, high) per point.
 pub struct RateSeries {
     pub label: String,
@@ -409,19 +426,7 @@ pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> Stri
         m + h,
         m + h
     );
-    for k in 0..=5 {
-        let y = k as f64 / 5.0;
-        let _ = writeln!(
-            out,
-            r##"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.0} %</text>"##,
-            py(y),
-            m + w,
-            py(y),
-            m - 6.0,
-            py(y) + 4.0,
-            100.0 * y
-        );
-    }
+    percent_grid(&mut out, m, w, &py);
     let mut ticks: Vec<f64> = xs.clone();
     ticks.sort_by(f64::total_cmp);
     ticks.dedup();
@@ -500,19 +505,7 @@ pub fn rate_bars_svg(title: &str, bars: &[RateBar]) -> String {
         h + 2.0 * m + 20.0,
         escape(title)
     );
-    for k in 0..=5 {
-        let y = k as f64 / 5.0;
-        let _ = writeln!(
-            out,
-            r##"<line x1="{m}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.0} %</text>"##,
-            py(y),
-            m + w,
-            py(y),
-            m - 6.0,
-            py(y) + 4.0,
-            100.0 * y
-        );
-    }
+    percent_grid(&mut out, m, w, &py);
     for (k, b) in bars.iter().enumerate() {
         let c = PALETTE[k % PALETTE.len()];
         let x = m + 30.0 + 80.0 * k as f64;
