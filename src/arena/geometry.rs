@@ -5,8 +5,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Pose2 {
+    /// x position, m.
     pub x_m: f64,
+    /// y position, m.
     pub y_m: f64,
+    /// Heading, rad, counter-clockwise from +x; 0 when omitted.
     #[serde(default)]
     pub heading_rad: f64,
 }
@@ -15,24 +18,34 @@ pub struct Pose2 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Obstacle {
+    /// A circle (`shape = "circle"`).
     Circle {
+        /// x of the centre, m.
         x_m: f64,
+        /// y of the centre, m.
         y_m: f64,
+        /// Radius, m.
         radius_m: f64,
     },
+    /// A rectangle, possibly rotated (`shape = "box"`).
     Box {
+        /// x of the centre, m.
         x_m: f64,
+        /// y of the centre, m.
         y_m: f64,
         /// Full length along the box's own x axis.
         size_x_m: f64,
         /// Full length along the box's own y axis.
         size_y_m: f64,
+        /// Rotation of the box's own x axis from the world +x, rad, counter-clockwise; 0 when
+        /// omitted.
         #[serde(default)]
         angle_rad: f64,
     },
 }
 
 impl Obstacle {
+    /// Centre (x, y) of the circle or box, m.
     pub fn centre(&self) -> (f64, f64) {
         match *self {
             Obstacle::Circle { x_m, y_m, .. } | Obstacle::Box { x_m, y_m, .. } => (x_m, y_m),

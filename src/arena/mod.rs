@@ -32,10 +32,15 @@ pub enum Boundary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Field {
+    /// Left edge (smallest x), m.
     pub x_min_m: f64,
+    /// Right edge (largest x), m; must exceed `x_min_m`.
     pub x_max_m: f64,
+    /// Bottom edge (smallest y), m.
     pub y_min_m: f64,
+    /// Top edge (largest y), m; must exceed `y_min_m`.
     pub y_max_m: f64,
+    /// Walls or an open edge.
     pub boundary: Boundary,
     /// Thickness of the wall colliders placed outside the field (walls only).
     #[serde(default = "default_wall_thickness")]
@@ -47,9 +52,11 @@ fn default_wall_thickness() -> f64 {
 }
 
 impl Field {
+    /// Extent along x, m.
     pub fn width_m(&self) -> f64 {
         self.x_max_m - self.x_min_m
     }
+    /// Extent along y, m.
     pub fn height_m(&self) -> f64 {
         self.y_max_m - self.y_min_m
     }
@@ -57,6 +64,7 @@ impl Field {
     pub fn contains(&self, x: f64, y: f64) -> bool {
         x >= self.x_min_m && x <= self.x_max_m && y >= self.y_min_m && y <= self.y_max_m
     }
+    /// Centre of the rectangle (x, y), m.
     pub fn centre(&self) -> (f64, f64) {
         (
             0.5 * (self.x_min_m + self.x_max_m),
@@ -69,7 +77,9 @@ impl Field {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Source {
+    /// x of the source, m; inside the field.
     pub x_m: f64,
+    /// y of the source, m; inside the field.
     pub y_m: f64,
 }
 
@@ -77,6 +87,7 @@ pub struct Source {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wind {
+    /// Flow speed, m/s; zero (still air) up to 50.
     pub speed_mps: f64,
     /// Direction the air flows toward, counter-clockwise from +x. Any direction is allowed.
     pub direction_rad: f64,
@@ -93,7 +104,9 @@ impl Wind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Emission {
+    /// Length of one valve cycle, s.
     pub period_s: f64,
+    /// How long the valve stays open at the start of each cycle, s; at most `period_s`.
     pub open_s: f64,
     /// Delay of the first opening after t = 0.
     #[serde(default)]
@@ -169,21 +182,28 @@ impl Steps {
 pub struct Arena {
     /// Short name used in reports.
     pub name: String,
+    /// Free text describing the arena (optional in the file).
     #[serde(default)]
     pub description: String,
+    /// The rectangular field and its boundary (`[field]`).
     pub field: Field,
+    /// The odour source (`[source]`).
     pub source: Source,
     /// One or more start poses (`[[start]]` tables); trials cycle through them.
     #[serde(rename = "start")]
     pub starts: Vec<Pose2>,
+    /// The fan flow (`[wind]`).
     pub wind: Wind,
+    /// The valve schedule (`[emission]`).
     pub emission: Emission,
+    /// Static obstacles (`[[obstacle]]` tables); none by default.
     #[serde(default, rename = "obstacle")]
     pub obstacles: Vec<Obstacle>,
     /// A trial succeeds when the agent (the robot's sensor) comes within this distance of the source.
     pub success_radius_m: f64,
     /// A trial fails when this time runs out.
     pub time_limit_s: f64,
+    /// The clocks (`[steps]`); the paper's values by default.
     #[serde(default)]
     pub steps: Steps,
     /// The synthetic plume's parameters (`[plume]`, MODELS.md sections 3 and 4).

@@ -19,6 +19,7 @@ pub struct CastingParams {
     /// In the plume when, during a tick, the sensor voltage rises at least this much above its
     /// minimum over the last `hit_window_s` \[ours].
     pub hit_rise_v: f64,
+    /// Window of that minimum, s \[ours].
     pub hit_window_s: f64,
 }
 
@@ -59,6 +60,7 @@ pub struct Casting {
 }
 
 impl Casting {
+    /// A casting controller with these parameters (scaled to the robot at each reset).
     pub fn new(params: CastingParams) -> Self {
         Casting {
             params,

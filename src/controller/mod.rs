@@ -70,14 +70,18 @@ pub struct Observation<'a> {
 /// (written to trajectories and used to colour plots).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Motion {
+    /// The body-frame velocity to hold over the next control period.
     pub velocity: BodyVelocity,
+    /// Label of the controller's state (e.g. `surge`, `zigzag`).
     pub state: &'static str,
 }
 
 impl Motion {
+    /// A motion from a velocity and a state label.
     pub fn new(velocity: BodyVelocity, state: &'static str) -> Self {
         Motion { velocity, state }
     }
+    /// Standing still (zero velocity), with a state label.
     pub fn stop(state: &'static str) -> Self {
         Motion::new(BodyVelocity::default(), state)
     }

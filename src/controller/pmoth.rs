@@ -49,17 +49,24 @@ impl Default for PMothParams {
 pub enum PMothPhase {
     /// Before the first hit: P-Moth waits where it was placed (a silkworm moth at rest).
     Search,
+    /// After a hit: forward at the surge speed, curving toward the hit side.
     Surge {
+        /// Surge time left, s.
         remaining_s: f64,
     },
+    /// After the surge: pivot turns in place, alternating direction.
     Zigzag {
+        /// Index of the current turn in `zigzag_s` (0, 1 or 2).
         turn: usize,
+        /// Time left in this turn, s.
         remaining_s: f64,
     },
+    /// After the zigzag: turning on the spot until the next hit.
     Loop,
 }
 
 impl PMothPhase {
+    /// The phase's name as written to trajectories (`search`, `surge`, `zigzag`, `loop`).
     pub fn label(&self) -> &'static str {
         match self {
             PMothPhase::Search => "search",
@@ -73,6 +80,7 @@ impl PMothPhase {
 /// The P-Moth state machine at moth scale: hits in, (forward speed, turn rate) out.
 #[derive(Debug, Clone)]
 pub struct PMothMachine {
+    /// The timing and speeds it runs with.
     pub params: PMothParams,
     phase: PMothPhase,
     /// +1 turns left (counter-clockwise), -1 right: the side of the last hit (0 = unknown).
@@ -82,6 +90,7 @@ pub struct PMothMachine {
 }
 
 impl PMothMachine {
+    /// A machine in the `Search` phase (at rest until the first hit).
     pub fn new(params: PMothParams) -> Self {
         PMothMachine {
             params,
@@ -91,6 +100,7 @@ impl PMothMachine {
         }
     }
 
+    /// The current phase.
     pub fn phase(&self) -> PMothPhase {
         self.phase
     }
@@ -165,6 +175,7 @@ pub struct PMoth {
 }
 
 impl PMoth {
+    /// A P-Moth controller with these moth-scale parameters (scaled to the robot at each reset).
     pub fn new(params: PMothParams) -> Self {
         let detector = EdgeDetector::new(params.hit_rise_v, 5);
         PMoth {

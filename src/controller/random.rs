@@ -29,6 +29,7 @@ pub struct RandomWalk {
 }
 
 impl RandomWalk {
+    /// A random walk with these moth-scale parameters (scaled and seeded at each reset).
     pub fn new(params: RandomWalkParams) -> Self {
         RandomWalk {
             params,

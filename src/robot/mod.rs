@@ -22,9 +22,13 @@ pub use wheels::{BodyVelocity, ContactReport, MecanumDrive};
 /// A loaded, validated robot.
 #[derive(Debug, Clone)]
 pub struct Robot {
+    /// The planar geometry derived from the URDF (and the TOML's overrides).
     pub geometry: RobotGeometry,
+    /// The robot TOML's parameters.
     pub params: RobotParams,
+    /// The URDF file it was built from.
     pub urdf_path: PathBuf,
+    /// The robot TOML file it was built from.
     pub params_path: PathBuf,
 }
 

@@ -21,6 +21,7 @@ pub fn steady_speed_rad_s(params: &MotorParams, pwm: i32) -> f64 {
 /// One motor's state: the wheel's angular speed.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Motor {
+    /// Wheel angular speed, rad/s, signed.
     pub speed_rad_s: f64,
 }
 

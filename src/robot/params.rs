@@ -31,6 +31,7 @@ pub struct RobotParams {
     /// Overrides of the URDF's total mass and yaw inertia (for URDFs without `<inertial>`).
     #[serde(default)]
     pub mass_kg: Option<f64>,
+    /// Override of the yaw inertia about the centre of mass, kg m^2.
     #[serde(default)]
     pub inertia_kgm2: Option<f64>,
     /// Robot metres per moth metre: how the controllers scale the moth-scale displacements and
@@ -38,8 +39,11 @@ pub struct RobotParams {
     /// to the real environment"; ours: 20].
     #[serde(default = "default_scale")]
     pub displacement_scale: f64,
+    /// Mecanum wheel and contact parameters (`[wheels]`).
     pub wheels: WheelParams,
+    /// The true motors (`[motor]`).
     pub motor: MotorParams,
+    /// The PWM calibration table the feedforward loop inverts (`[calibration]`).
     pub calibration: CalibrationTable,
     /// The robot's MiCS5524 breakout and ADC (MODELS.md section 5); every field defaults.
     #[serde(default)]
@@ -75,9 +79,13 @@ pub struct WheelParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotorParams {
+    /// Time constant of the first-order lag from PWM to wheel speed, s.
     pub tau_s: f64,
+    /// Largest PWM count (full duty); larger commands saturate here.
     pub pwm_max: i32,
+    /// PWM counts (in magnitude) below which the motor does not turn.
     pub deadband_pwm: i32,
+    /// Steady wheel speed at `pwm_max` (before `mismatch`), rad/s.
     pub max_wheel_speed_rad_s: f64,
     /// True motor speed divided by what the calibration table says (a sim-to-real gap).
     #[serde(default = "one")]
@@ -92,6 +100,8 @@ fn one() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationTable {
+    /// PWM counts, non-negative and strictly rising (negative commands mirror them).
     pub pwm: Vec<i32>,
+    /// The steady wheel speed measured at each PWM count, rad/s, non-negative.
     pub wheel_speed_rad_s: Vec<f64>,
 }

@@ -12,17 +12,24 @@ use super::params::RobotParams;
 /// One wheel as the URDF places it, in the chassis frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WheelGeometry {
+    /// Name of the wheel's joint in the URDF.
     pub joint: String,
+    /// x of the wheel centre in the chassis frame (forward), m.
     pub x_m: f64,
+    /// y of the wheel centre in the chassis frame (left), m.
     pub y_m: f64,
+    /// Wheel radius, m (from its cylinder or sphere, or `wheels.radius_m`).
     pub radius_m: f64,
 }
 
 /// The planar robot the simulation needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotGeometry {
+    /// The URDF's robot name.
     pub name: String,
+    /// The link taken as the chassis.
     pub chassis_link: String,
+    /// Total mass, kg (the sum of the links' `<inertial>` masses, or `mass_kg`).
     pub mass_kg: f64,
     /// Yaw inertia about the centre of mass.
     pub inertia_kgm2: f64,

@@ -167,6 +167,7 @@ impl Mics5524 {
         Ok(Mics5524::new(params))
     }
 
+    /// The parameters the sensor was built with.
     pub fn params(&self) -> &Mics5524Params {
         &self.params
     }
@@ -253,6 +254,7 @@ impl SampleClock {
         due
     }
 
+    /// Number of ticks so far (samples taken).
     pub fn samples(&self) -> u64 {
         self.samples
     }
@@ -309,6 +311,7 @@ impl EdgeDetector {
         edge
     }
 
+    /// Number of rising edges detected so far.
     pub fn edges(&self) -> u64 {
         self.edges
     }

@@ -10,18 +10,24 @@ use crate::robot::{BodyVelocity, Robot};
 pub struct DriveReport {
     /// Body-frame command: vx, vy (m/s), wz (rad/s).
     pub command: [f64; 3],
+    /// Time actually driven, s (`duration_s` rounded to whole physics steps).
     pub duration_s: f64,
+    /// Start pose in the world frame: x, y (m), heading (rad).
     pub start: [f64; 3],
+    /// End pose in the world frame: x, y (m), heading (rad).
     pub end: [f64; 3],
     /// World-frame displacement the command asks for (the commanded twist integrated exactly).
     pub commanded_displacement_m: [f64; 2],
+    /// World-frame displacement the robot achieved (end minus start), m.
     pub achieved_displacement_m: [f64; 2],
-    /// Achieved displacement projected on the commanded one, divided by its length.
+    /// Achieved displacement projected on the commanded one, divided by its length (NaN when the
+    /// command asks for no displacement).
     pub along_ratio: f64,
     /// Achieved displacement across the commanded one (m, positive to the left).
     pub cross_track_m: f64,
     /// Commanded heading change and the drift from it (rad).
     pub commanded_heading_change_rad: f64,
+    /// Achieved minus commanded heading change, wrapped to [-pi, pi), rad.
     pub heading_drift_rad: f64,
     /// Mean |slip velocity| along the roller axles, per wheel FL, FR, RL, RR (m/s).
     pub mean_slip_mps: [f64; 4],
@@ -137,32 +143,44 @@ pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
 /// One row of the calibration: a commanded speed in one direction and what the robot did.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CalibrationRow {
+    /// `forward`, `sideways` or `diagonal` (body frame).
     pub direction: String,
+    /// Commanded speed, m/s.
     pub commanded_mps: f64,
+    /// Achieved steady speed (magnitude, world frame), m/s.
     pub achieved_mps: f64,
     /// achieved / commanded.
     pub ratio: f64,
     /// Angle between achieved and commanded direction (rad).
     pub direction_error_rad: f64,
+    /// Mean |slip velocity| over the measurement, averaged over the four wheels, m/s.
     pub mean_slip_mps: f64,
 }
 
 /// One row of the PWM sweep: the same PWM on all four wheels, the forward speed it gives.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PwmRow {
+    /// The PWM count on all four wheels.
     pub pwm: i32,
+    /// Forward speed divided by the wheel radius, rad/s (the effective wheel speed, slip
+    /// included).
     pub wheel_speed_rad_s: f64,
+    /// Steady forward speed of the chassis, m/s.
     pub forward_speed_mps: f64,
 }
 
 /// The table a user measures on the real robot before trials [paper 6.1].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Calibration {
+    /// The robot's URDF path.
     pub robot: String,
     /// Smallest PWM count that moves the robot.
     pub deadband_pwm: i32,
+    /// Steady forward speed at full PWM (the sweep's last row), m/s.
     pub max_forward_speed_mps: f64,
+    /// The PWM sweep, from 0 up to `pwm_max` in about 51 steps.
     pub pwm_sweep: Vec<PwmRow>,
+    /// Commanded against achieved speed, five speeds in each of three directions.
     pub speeds: Vec<CalibrationRow>,
 }
 

@@ -21,13 +21,20 @@ use crate::robot::{BodyVelocity, ContactReport, Feedforward, MecanumDrive, Motor
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum WorldError {
+    /// The robot's footprint at the start pose intersects a wall or an obstacle.
     #[error("{arena}: start pose ({x:.3}, {y:.3}) puts the robot's footprint into {what}")]
     StartOverlaps {
+        /// The arena, as [`Arena::display_origin`] names it.
         arena: String,
+        /// x of the start pose, m.
         x: f64,
+        /// y of the start pose, m.
         y: f64,
+        /// What it overlaps (`wall K` or `obstacle[K]`).
         what: String,
     },
+    /// rapier could not make a convex collider from the robot's footprint (e.g. degenerate
+    /// points).
     #[error("the robot's footprint is not a valid convex shape")]
     BadFootprint,
 }
@@ -182,6 +189,7 @@ impl World {
         self.pwm = pwm;
     }
 
+    /// The PWM counts the motors are driven with now (FL, FR, RL, RR).
     pub fn pwm(&self) -> [i32; 4] {
         self.pwm
     }
@@ -216,10 +224,12 @@ impl World {
         self.steps
     }
 
+    /// Simulated time so far, s (steps x physics step).
     pub fn time_s(&self) -> f64 {
         self.steps as f64 * self.dt_s
     }
 
+    /// The physics step, s.
     pub fn dt_s(&self) -> f64 {
         self.dt_s
     }
