@@ -9,87 +9,136 @@ use crate::gp::GpError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DatasetError {
+    /// A file or directory could not be read, created or written.
     #[error("{}: {cause}", path.display())]
     Io {
+        /// The file or directory.
         path: PathBuf,
+        /// The I/O error.
         cause: std::io::Error,
     },
     /// The csv crate could not read a record (its message names the record and line).
     #[error("{}: {message}", path.display())]
-    Csv { path: PathBuf, message: String },
+    Csv {
+        /// The recording.
+        path: PathBuf,
+        /// The csv crate's message.
+        message: String,
+    },
     /// A required column is absent from the header.
     #[error("{}: line 1: missing column `{column}` (the header is {header:?}; a recording needs frame,t_s,x_m,y_m,heading_rad,s00..)", path.display())]
     MissingColumn {
+        /// The recording.
         path: PathBuf,
+        /// The column that is missing.
         column: String,
+        /// The header as read, comma-separated.
         header: String,
     },
     /// The recording's sensor columns do not match the arena's sensor array.
     #[error("{}: line 1: {found} sensor columns (s00..), but the arena {arena} has {expected} sensors", path.display())]
     SensorCount {
+        /// The recording.
         path: PathBuf,
+        /// Sensor columns in the header.
         found: usize,
+        /// Sensors in the arena's array.
         expected: usize,
+        /// The arena, as [`crate::arena::Arena::display_origin`] names it.
         arena: String,
     },
     /// A header name appears twice, or a sensor column name is out of sequence.
     #[error("{}: line 1: column {column}: {problem}", path.display())]
     BadHeader {
+        /// The recording.
         path: PathBuf,
+        /// 1-based column index.
         column: usize,
+        /// What is wrong with it.
         problem: String,
     },
     /// A row with the wrong number of fields.
     #[error("{}: line {line}: {found} fields, expected {expected}", path.display())]
     FieldCount {
+        /// The recording.
         path: PathBuf,
+        /// 1-based line in the file (header = line 1).
         line: u64,
+        /// Fields on that line.
         found: usize,
+        /// Fields in the header.
         expected: usize,
     },
     /// A field that is not a finite number (or, for `frame`, not a whole number).
     #[error("{}: line {line}, column {column_index} `{column}`: {value:?} is not {expected}", path.display())]
     BadValue {
+        /// The recording.
         path: PathBuf,
+        /// 1-based line in the file (header = line 1).
         line: u64,
+        /// 1-based column index.
         column_index: usize,
+        /// The column's name.
         column: String,
+        /// The offending field as text.
         value: String,
+        /// What the field should be (`a finite number`, `a whole number`).
         expected: &'static str,
     },
     /// Time (or the frame counter) does not increase from one row to the next.
     #[error("{}: line {line}, column `{column}`: {value} does not increase after {previous} (rows must be in time order, one per camera frame)", path.display())]
     NotMonotonic {
+        /// The recording.
         path: PathBuf,
+        /// 1-based line in the file (header = line 1).
         line: u64,
+        /// `frame` or `t_s`.
         column: &'static str,
+        /// The value on this line (a frame number, or a time in s).
         value: f64,
+        /// The value on the line before.
         previous: f64,
     },
     /// Too few frames for the four-step inputs of appendix B.
     #[error("{}: {frames} frames: at least {min} are needed", path.display())]
     TooShort {
+        /// The recording.
         path: PathBuf,
+        /// Frames in it.
         frames: usize,
+        /// Frames needed.
         min: usize,
     },
     /// The arena has no `[sensor_array]` table.
     #[error("{}: field `sensor_array`: this arena has no sensor array (add a [sensor_array] table, see arenas/tunnel-open.toml)", path.display())]
-    NoSensorArray { path: PathBuf },
+    NoSensorArray {
+        /// The arena, as [`crate::arena::Arena::display_origin`] names it.
+        path: PathBuf,
+    },
     /// A directory without recordings.
     #[error("{}: no recording (*.csv) found", path.display())]
-    NoRecordings { path: PathBuf },
+    NoRecordings {
+        /// The directory.
+        path: PathBuf,
+    },
     /// No trial reached the source: there is nothing to learn from.
     #[error("none of the {trials} trials reached the source: no training rows")]
-    NoSuccessfulTrials { trials: usize },
+    NoSuccessfulTrials {
+        /// Trials (recordings) in all.
+        trials: usize,
+    },
     /// An option out of range.
     #[error("option `{field}`: {problem}")]
     InvalidOption {
+        /// The option (e.g. `moths`, `moth`).
         field: &'static str,
+        /// What is wrong with it.
         problem: String,
     },
+    /// An arena error, passed through unchanged.
     #[error(transparent)]
     Arena(#[from] ArenaError),
+    /// A GP engine error, passed through unchanged.
     #[error(transparent)]
     Gp(#[from] GpError),
 }

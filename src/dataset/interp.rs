@@ -64,6 +64,7 @@ impl Default for InterpOptions {
 #[derive(Debug, Clone)]
 pub struct WindowGp {
     positions: Vec<(f64, f64)>,
+    /// The window's fitted kernel (hyperparameters in metres over the sensor positions).
     pub kernel: Kernel,
     /// Frame means `m_f`, V.
     pub means: Vec<f64>,

@@ -182,7 +182,9 @@ pub struct TrialSeeds {
 /// What one trial produced.
 #[derive(Debug, Clone)]
 pub struct TrialOutcome {
+    /// The camera's frames and the sensor array's voltages.
     pub recording: Recording,
+    /// The moth came within the arena's success radius at a camera frame.
     pub success: bool,
     /// Time at the end of the trial, s.
     pub time_s: f64,

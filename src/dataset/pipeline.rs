@@ -35,6 +35,7 @@ pub struct BuildOptions {
     pub seed: u64,
     /// Rows kept at most (a seeded subsample beyond).
     pub max_rows: usize,
+    /// How to interpolate the sensor array (appendix A).
     pub interp: InterpOptions,
 }
 
@@ -53,6 +54,7 @@ impl Default for BuildOptions {
 pub struct TrialSummary {
     /// Recording file name.
     pub recording: String,
+    /// Frames (rows) in the recording.
     pub frames: usize,
     /// A frame lies within the arena's success radius of the source.
     pub success: bool,
@@ -73,13 +75,18 @@ pub struct TrialSummary {
 /// Success rate with its 95 % Wilson interval.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SuccessRate {
+    /// Trials that reached the source.
     pub successes: u64,
+    /// Trials in all.
     pub trials: u64,
+    /// `successes / trials` (0 when there are no trials).
     pub rate: f64,
+    /// 95 % Wilson score interval of the rate (low, high).
     pub wilson_95: (f64, f64),
 }
 
 impl SuccessRate {
+    /// The rate and its interval from the two counts.
     pub fn new(successes: u64, trials: u64) -> Self {
         SuccessRate {
             successes,
@@ -97,10 +104,13 @@ impl SuccessRate {
 /// What a build produced.
 #[derive(Debug, Clone)]
 pub struct BuildResult {
+    /// Every recording, in the given order.
     pub trials: Vec<TrialSummary>,
+    /// Success rate over all recordings.
     pub success: SuccessRate,
     /// Mean over trials of each trial's mean speed, m/s.
     pub mean_speed_mps: f64,
+    /// Rows of the selected trials before the cap.
     pub rows_total: usize,
     /// The training rows (after the cap).
     pub rows: Vec<Row>,
@@ -247,7 +257,9 @@ pub struct SynthOptions {
     pub seed: u64,
     /// The population's typical moth.
     pub moth: MothParams,
+    /// How each moth differs from the typical one.
     pub variability: MothVariability,
+    /// How the recordings become the training set.
     pub build: BuildOptions,
 }
 
@@ -267,15 +279,25 @@ impl Default for SynthOptions {
 /// The beside-file of a synthetic recording: what made it.
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordingMeta {
+    /// The arena file (path and hash).
     pub arena: InputFile,
+    /// The arena's name.
     pub arena_name: String,
+    /// The experiment's master seed ([`SynthOptions::seed`]).
     pub master_seed: u64,
+    /// Index of the moth (0-based).
     pub moth: usize,
+    /// Index of the trial of that moth (0-based).
     pub trial: usize,
+    /// The seeds this trial ran with.
     pub seeds: TrialSeeds,
+    /// This moth's parameters (the typical moth with its variability drawn).
     pub moth_params: MothParams,
+    /// The moth reached the source (checked at the camera frames).
     pub success: bool,
+    /// Time at the end of the trial, s.
     pub time_s: f64,
+    /// Hits (rising edges on either antenna).
     pub hits: u64,
     /// Length walked in simulation (every step, not only the frames), m.
     pub path_length_m: f64,
@@ -284,19 +306,27 @@ pub struct RecordingMeta {
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// Always `cpt-arena-dataset-summary`.
     pub format: &'static str,
+    /// Version of this format (1).
     pub version: u64,
+    /// The arena file (path and hash).
     pub arena: InputFile,
+    /// The arena's name.
     pub arena_name: String,
+    /// The options the experiment ran with.
     pub options: SynthOptions,
+    /// Success rate over all trials, judged from the recordings' frames.
     pub success: SuccessRate,
     /// Mean over trials of each trial's path length over duration, m/s (the camera's frames).
     pub mean_speed_mps: f64,
+    /// Recording file names chosen for the training set.
     pub selected_trials: Vec<String>,
     /// Rows of the selected trials before the cap.
     pub rows_total: usize,
     /// Rows in training.csv.
     pub rows_kept: usize,
+    /// Every trial, in recording order.
     pub trials: Vec<TrialSummary>,
 }
 

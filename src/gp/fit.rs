@@ -70,12 +70,15 @@ impl Default for FitOptions {
 /// One optimiser start: where it began and what it reached.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StartReport {
+    /// Where the start began: `[ln c, ln l.., ln s]`.
     pub start_theta: Vec<f64>,
     /// Best point the start evaluated (empty when it failed).
     pub theta: Vec<f64>,
     /// Its LML (`None` when the start failed).
     pub log_marginal_likelihood: Option<f64>,
+    /// L-BFGS-B iterations taken (0 when the start failed).
     pub iterations: u64,
+    /// LML evaluations (cost function calls) made (0 when the start failed).
     pub evaluations: u64,
     /// Termination reason, or the error that ended the start.
     pub outcome: String,
@@ -84,9 +87,13 @@ pub struct StartReport {
 /// What the fit did, kept in the model file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
+    /// Random restarts made besides the initial start ([`FitOptions::restarts`]).
     pub restarts: usize,
+    /// Seed of the restarts ([`FitOptions::seed`]).
     pub seed: u64,
+    /// Bounds of every hyperparameter, natural units ([`FitOptions::bounds`]).
     pub bounds: (f64, f64),
+    /// Every start, the initial one first, in start order.
     pub starts: Vec<StartReport>,
     /// Largest jitter any LML evaluation had to add to the diagonal (0 when none).
     pub max_jitter: f64,

@@ -17,7 +17,9 @@ use super::{GpError, N_OUTPUTS};
 /// Mean and standard deviation of both outputs `[dx, dy]` at one input, in output units (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
+    /// Predictive mean of `[dx, dy]`, m.
     pub mean: [f64; N_OUTPUTS],
+    /// Predictive standard deviation of `[dx, dy]`, m.
     pub std: [f64; N_OUTPUTS],
 }
 
