@@ -12,17 +12,23 @@ use super::stats::{
 };
 use crate::trial::Outcome;
 
+/// Why two batches could not be compared.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CompareError {
+    /// A batch directory could not be read.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// The batches' arena or robot files differ (by SHA-256) and `allow_different` is false;
+    /// holds what differs.
     #[error(
         "the batches ran on different inputs ({0}); pass --allow-different to compare them anyway"
     )]
     DifferentInputs(String),
+    /// A batch directory holds no trial rows; holds the directory.
     #[error("{0} holds no finished trials")]
     Empty(String),
+    /// The significance level is not strictly between 0 and 1; holds it.
     #[error("--alpha must lie strictly between 0 and 1, got {0}")]
     BadAlpha(f64),
 }
@@ -30,18 +36,26 @@ pub enum CompareError {
 /// One side of a comparison.
 #[derive(Debug, Clone, Serialize)]
 pub struct Side {
+    /// The batch directory.
     pub dir: String,
+    /// The controller the batch ran.
     pub controller: String,
+    /// Trials counted (those that ended in a numerical error are left out).
     pub n: u64,
+    /// Trials that reached the source.
     pub successes: u64,
+    /// `successes / n` (0 when `n` is 0).
     pub rate: f64,
+    /// 95 % Wilson interval of the rate, [low, high].
     pub rate_ci95: [f64; 2],
 }
 
 /// The verdict of `compare`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {
+    /// The reference batch.
     pub base: Side,
+    /// The batch tested for a regression.
     pub candidate: Side,
     /// `mcnemar_exact` (same seeds) or `fisher_exact`.
     pub test: &'static str,
@@ -50,7 +64,9 @@ pub struct Comparison {
     pub discordant: Option<[u64; 2]>,
     /// One-sided p-value of "the candidate is worse".
     pub p_value: f64,
+    /// Significance level of the test.
     pub alpha: f64,
+    /// True when `p_value < alpha`: the candidate is significantly worse.
     pub regression: bool,
 }
 

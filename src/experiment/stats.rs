@@ -66,9 +66,13 @@ fn sum_exp(terms: &[f64]) -> f64 {
 /// A 2 x 2 table of successes and failures of a base and a candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RateTable {
+    /// Successes of the base.
     pub base_successes: u64,
+    /// Trials of the base (at least `base_successes`).
     pub base_n: u64,
+    /// Successes of the candidate.
     pub cand_successes: u64,
+    /// Trials of the candidate (at least `cand_successes`).
     pub cand_n: u64,
 }
 

@@ -11,14 +11,18 @@ pub const MARGIN_PX: f64 = 50.0;
 
 /// Maps an arena's field to SVG pixels (y up in the world, down on the page).
 pub struct Frame {
+    /// Pixels per metre (the longer side of the field gets 640 px).
     pub scale: f64,
     x0: f64,
     y1: f64,
+    /// Width of the field on the page, px (margins excluded).
     pub w: f64,
+    /// Height of the field on the page, px (margins excluded).
     pub h: f64,
 }
 
 impl Frame {
+    /// The frame of an arena's field.
     pub fn new(arena: &Arena) -> Frame {
         let f = &arena.field;
         let scale = PX_PER_M_TARGET / f.width_m().max(f.height_m());
@@ -30,9 +34,11 @@ impl Frame {
             h: f.height_m() * scale,
         }
     }
+    /// Page x (px) of world x (m).
     pub fn px(&self, x: f64) -> f64 {
         MARGIN_PX + (x - self.x0) * self.scale
     }
+    /// Page y (px, downward) of world y (m).
     pub fn py(&self, y: f64) -> f64 {
         MARGIN_PX + (self.y1 - y) * self.scale
     }
@@ -273,6 +279,7 @@ pub const PALETTE: [&str; 8] = [
 
 /// A robot path to draw: one row per sample, each with the controller's state label.
 pub struct PathView<'a> {
+    /// Text written beside the path's first point.
     pub label: String,
     /// (x, y, state) per sample.
     pub points: Vec<(f64, f64, &'a str)>,
@@ -390,7 +397,9 @@ fn percent_grid(out: &mut String, m: f64, w: f64, py: &dyn Fn(f64) -> f64) {
 
 /// One series of a rate chart: (x, rate, low, high) per point.
 pub struct RateSeries {
+    /// The series' name in the legend.
     pub label: String,
+    /// (swept value, rate, interval low, interval high) per point; rates in 0..1.
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
@@ -485,9 +494,13 @@ pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> Stri
 
 /// One bar of a success-rate bar chart.
 pub struct RateBar {
+    /// Text under the bar.
     pub label: String,
+    /// Success rate, 0..1.
     pub rate: f64,
+    /// Lower end of the interval whisker, 0..1.
     pub low: f64,
+    /// Upper end of the interval whisker, 0..1.
     pub high: f64,
     /// A reference rate drawn as a marker (the paper's figure).
     pub reference: Option<f64>,

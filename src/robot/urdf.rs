@@ -29,7 +29,7 @@ pub struct RobotGeometry {
     pub name: String,
     /// The link taken as the chassis.
     pub chassis_link: String,
-    /// Total mass, kg (the sum of the links' `<inertial>` masses, or `mass_kg`).
+    /// Total mass, kg (the sum of the links' `<inertial>` masses, or the robot TOML's `mass_kg`).
     pub mass_kg: f64,
     /// Yaw inertia about the centre of mass.
     pub inertia_kgm2: f64,
