@@ -25,8 +25,9 @@ pub enum CompareError {
         "the batches ran on different inputs ({0}); pass --allow-different to compare them anyway"
     )]
     DifferentInputs(String),
-    /// A batch directory holds no trial rows; holds the directory.
-    #[error("{0} holds no finished trials")]
+    /// A batch directory holds no trial that ended in a success or a failure (none at all, or
+    /// only numerical errors); holds the directory.
+    #[error("{0} holds no finished trials (numerical errors do not count)")]
     Empty(String),
     /// The significance level is not strictly between 0 and 1; holds it.
     #[error("--alpha must lie strictly between 0 and 1, got {0}")]
@@ -104,7 +105,8 @@ pub fn compare(
     let (be, br) = read_batch(base_dir)?;
     let (ce, cr) = read_batch(cand_dir)?;
     for (dir, rows) in [(base_dir, &br), (cand_dir, &cr)] {
-        if rows.is_empty() {
+        // Trials that ended in a numerical error are neither successes nor failures.
+        if rows.iter().all(|r| r.outcome == Outcome::NumericalError) {
             return Err(CompareError::Empty(dir.display().to_string()));
         }
     }

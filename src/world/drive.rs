@@ -271,7 +271,7 @@ pub fn calibrate(robot: &Robot) -> Calibration {
             let v = BodyVelocity::new(commanded * d[0], commanded * d[1], 0.0);
             let (achieved, slip) = steady_run(robot, Some(v), [0; 4], 1.0, 1.0);
             let speed = achieved[0].hypot(achieved[1]);
-            let err = (achieved[1].atan2(achieved[0]) - d[1].atan2(d[0])).abs();
+            let err = wrap_angle(achieved[1].atan2(achieved[0]) - d[1].atan2(d[0])).abs();
             speeds.push(CalibrationRow {
                 direction: name.to_string(),
                 commanded_mps: commanded,
