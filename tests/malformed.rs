@@ -13,7 +13,8 @@ struct Cases {
 #[derive(Deserialize)]
 struct Case {
     name: String,
-    file: String,
+    /// The malformed file (omitted for command-line cases, whose message names the flag).
+    file: Option<String>,
     args: Vec<String>,
     expect: Vec<String>,
 }
@@ -24,21 +25,26 @@ fn every_malformed_input_is_refused_with_a_clear_message() {
     let dir = root.join("tests/malformed");
     let cases: Cases =
         toml::from_str(&std::fs::read_to_string(dir.join("cases.toml")).unwrap()).unwrap();
-    assert!(cases.case.len() >= 30, "{} cases", cases.case.len());
+    assert!(cases.case.len() >= 60, "{} cases", cases.case.len());
     let mut failures = Vec::new();
     for case in &cases.case {
         let tmp = tempfile::tempdir().unwrap();
-        let file = format!("tests/malformed/{}", case.file);
+        let file = case
+            .file
+            .as_ref()
+            .map_or(String::new(), |f| format!("tests/malformed/{f}"));
         assert!(
-            root.join(&file).exists(),
+            file.is_empty() || root.join(&file).exists(),
             "{}: {file} is missing",
             case.name
         );
+        let dir = file.rsplit_once('/').map_or("", |(d, _)| d);
         let args: Vec<String> = case
             .args
             .iter()
             .map(|a| {
                 a.replace("{file}", &file)
+                    .replace("{dir}", dir)
                     .replace("{tmp}", tmp.path().to_str().unwrap())
             })
             .collect();
@@ -48,7 +54,7 @@ fn every_malformed_input_is_refused_with_a_clear_message() {
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
-        let name = case.file.rsplit('/').next().unwrap();
+        let name = file.rsplit('/').next().unwrap();
         let ok = o.status.code() == Some(2)
             && !err.contains("panicked")
             && err.matches("error:").count() == 1

@@ -109,9 +109,11 @@ fn predict(a: PredictArgs) -> anyhow::Result<ExitCode> {
     let preds = model.predict_batch(&x, Par::rayon(0))?;
     match &a.out {
         Some(path) => {
-            let f = std::fs::File::create(path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            io::write_predictions_csv(f, &preds)
+            // In memory first, then one atomic write: never a half-written predictions file.
+            let mut buf = Vec::new();
+            io::write_predictions_csv(&mut buf, &preds)
+                .with_context(|| format!("writing {}", path.display()))?;
+            crate::util::write_atomic(path, &buf)
                 .with_context(|| format!("writing {}", path.display()))?;
         }
         None => io::write_predictions_csv(std::io::stdout().lock(), &preds)

@@ -83,8 +83,8 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
         Some(path) => load_sensor(path)?,
     };
     let probes = parse_probes(&args.probes, &arena)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    // Before the run: the directory takes files (maps, probe series and SVGs: a few MiB).
+    crate::util::probe_output_dir(&args.out, 4 << 20)?;
 
     let grid = FieldGrid::new(&arena.field, args.grid);
 
@@ -224,7 +224,8 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
 
 fn write(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
     let path = dir.join(name);
-    std::fs::write(&path, text).with_context(|| format!("{}: cannot write", path.display()))
+    crate::util::write_atomic(&path, text.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 fn load_sensor(path: &Path) -> anyhow::Result<Mics5524Params> {

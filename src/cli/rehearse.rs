@@ -70,6 +70,12 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             Setup::load_with_model(&args.arena, &args.robot, kind, model.as_deref(), args.scale)?;
         setups.push(setup);
     }
+    // Before any trial: room for the three controllers' rows.
+    let rows = args.trials.saturating_mul(CONTROLLERS.len() as u64);
+    crate::util::probe_output_dir(
+        &args.out,
+        rows.saturating_mul(crate::experiment::batch::ROW_BYTES_ESTIMATE),
+    )?;
     let mut results: Vec<(ControllerKind, Summary)> = Vec::new();
     for (kind, setup) in CONTROLLERS.iter().zip(&setups) {
         let dir = args.out.join(kind.as_str());

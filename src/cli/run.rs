@@ -39,8 +39,8 @@ struct TrialFile<'a> {
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let setup = args.experiment.setup()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
+    // Before the trial: the directory takes files (trajectory CSV + SVG: a few MiB at most).
+    crate::util::probe_output_dir(&args.out, 4 << 20)?;
     let record = setup.run(args.seed, 0, true)?;
     write_outputs(&args.out, &setup, args.seed, &record)?;
     let r = &record.result;

@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use crate::experiment::ControllerKind;
-use crate::experiment::batch::BatchOptions;
+use crate::experiment::batch::{BatchOptions, ROW_BYTES_ESTIMATE};
 use crate::experiment::sweep::{Param, SweepPoint, SweepSpec, run_sweep};
 use crate::report::svg::{RateSeries, rate_chart_svg};
 use crate::util::write_atomic;
@@ -87,6 +87,9 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         resume: true,
         progress: true,
     };
+    // Before any trial: room for every point's rows (each point's batch probes its own too).
+    let rows = args.trials.saturating_mul(spec.scales.len() as u64);
+    crate::util::probe_output_dir(&args.out, rows.saturating_mul(ROW_BYTES_ESTIMATE))?;
     let points = run_sweep(&spec, &args.out, &options, &interrupt_flag())?;
 
     let mut csv = String::from(

@@ -26,7 +26,6 @@
 //! The synthetic pipeline writes beside each CSV a JSON file of the same stem with the arena
 //! (name, path, SHA-256), the seeds and the moth's parameters that made it; it is informative
 //! and not needed to build a training set.
-use std::io::Write;
 use std::path::Path;
 
 use super::DatasetError;
@@ -114,8 +113,7 @@ impl Recording {
 
     /// Writes [`Self::to_csv`] to `path`.
     pub fn write_csv(&self, path: &Path) -> Result<(), DatasetError> {
-        let mut f = std::fs::File::create(path).map_err(|e| DatasetError::io(path, e))?;
-        f.write_all(self.to_csv().as_bytes())
+        crate::util::write_atomic(path, self.to_csv().as_bytes())
             .map_err(|e| DatasetError::io(path, e))
     }
 

@@ -238,7 +238,12 @@ pub enum BatchError {
         "interrupted after {done} of {total} trials; run the same command with --resume to finish"
     )]
     Interrupted { done: u64, total: u64 },
+    #[error(transparent)]
+    OutputDir(#[from] crate::util::OutputDirError),
 }
+
+/// A generous size of one `trials.jsonl` row, for the free-space probe before a batch starts.
+pub const ROW_BYTES_ESTIMATE: u64 = 1024;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> BatchError + '_ {
     move |cause| BatchError::Io {
@@ -366,7 +371,9 @@ pub fn run_batch(
     options: &BatchOptions,
     stop: &AtomicBool,
 ) -> Result<Summary, BatchError> {
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    // Before any trial: the directory must take files, and room for the rows to come.
+    let rows_expected = experiment.indices().count() as u64;
+    crate::util::probe_output_dir(dir, rows_expected.saturating_mul(ROW_BYTES_ESTIMATE))?;
     let exp_path = dir.join("experiment.json");
     let rows_path = dir.join("trials.jsonl");
     let mut done = Vec::new();

@@ -104,7 +104,8 @@ fn write_with(
     if let Some(parent) = dest.parent() {
         std::fs::create_dir_all(parent).map_err(|e| bad(e.to_string()))?;
     }
-    std::fs::write(dest, out).map_err(|e| bad(format!("{}: {e}", dest.display())))
+    crate::util::write_atomic(dest, out.as_bytes())
+        .map_err(|e| bad(format!("{}: {e}", dest.display())))
 }
 
 /// The inputs of one sweep.

@@ -59,6 +59,77 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     })
 }
 
+/// The most bytes [`probe_output_dir`] writes to check for free space (larger outputs are
+/// checked up to this much: enough to catch a full disk, cheap enough to run every time).
+pub const PROBE_MAX_BYTES: u64 = 16 << 20;
+
+/// Checks, before any work starts, that results can be written to `dir`: creates it if needed,
+/// then writes, flushes and removes a probe file of `expected_bytes` (at most
+/// [`PROBE_MAX_BYTES`]), so a missing permission, a read-only file system or a full disk is
+/// reported now and not after hours of trials. The error names the directory and the cause.
+pub fn probe_output_dir(dir: &Path, expected_bytes: u64) -> Result<(), OutputDirError> {
+    use std::io::Write;
+    let fail = |what: &str, cause: std::io::Error| OutputDirError {
+        dir: dir.to_path_buf(),
+        problem: format!("{what}: {cause}"),
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputDirError {
+            dir: dir.to_path_buf(),
+            problem: "exists and is not a directory".into(),
+        });
+    }
+    std::fs::create_dir_all(dir).map_err(|e| fail("cannot create it", e))?;
+    let probe = dir.join(format!(".cpt-arena-probe{}", std::process::id()));
+    let result = (|| {
+        let mut f =
+            std::fs::File::create(&probe).map_err(|e| fail("cannot write a file in it", e))?;
+        let chunk = vec![b'\n'; 1 << 16];
+        let mut left = expected_bytes.clamp(1, PROBE_MAX_BYTES);
+        while left > 0 {
+            let n = left.min(chunk.len() as u64) as usize;
+            f.write_all(&chunk[..n]).map_err(|e| {
+                fail(
+                    &format!(
+                        "cannot write {} of output (the expected size) in it",
+                        human_bytes(expected_bytes.clamp(1, PROBE_MAX_BYTES))
+                    ),
+                    e,
+                )
+            })?;
+            left -= n as u64;
+        }
+        f.sync_all()
+            .map_err(|e| fail("cannot flush a file in it", e))
+    })();
+    let _ = std::fs::remove_file(&probe);
+    result
+}
+
+/// An output directory that cannot take the results (from [`probe_output_dir`]).
+#[derive(Debug, thiserror::Error)]
+#[error("output directory {}: {problem}; nothing was run", dir.display())]
+pub struct OutputDirError {
+    pub dir: std::path::PathBuf,
+    pub problem: String,
+}
+
+/// `1.5 MiB`, `320 B`: sizes for messages.
+pub fn human_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = bytes as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
