@@ -75,6 +75,21 @@ pub fn check_trials(trials: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Refuses absurd work and warns about long work, with the estimated cost, before it starts.
+pub fn check_work(
+    arena: &crate::arena::Arena,
+    trials: u64,
+    jobs: usize,
+    what: &str,
+) -> anyhow::Result<()> {
+    match crate::experiment::cost::Work::trials(arena, trials, jobs).check(what) {
+        Err(message) => bail!(message),
+        Ok(Some(warning)) => eprintln!("{warning}"),
+        Ok(None) => {}
+    }
+    Ok(())
+}
+
 pub fn print_summary(label: &str, s: &Summary) {
     let t = s.time_to_source_s.as_ref().map_or("-".to_string(), |q| {
         format!("{:.1} s [{:.1}, {:.1}]", q.median, q.q1, q.q3)
@@ -102,6 +117,8 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     let setup = args.experiment.setup()?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let experiment = Experiment::new(setup.inputs.clone(), args.seed, args.trials, shard);
+    let n = experiment.indices().count() as u64;
+    check_work(&setup.arena, n, jobs, &format!("{n} trials"))?;
     let stop = interrupt_flag();
     let options = BatchOptions {
         jobs,

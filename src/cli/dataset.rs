@@ -110,8 +110,9 @@ fn synth(a: SynthArgs) -> anyhow::Result<ExitCode> {
         },
         ..SynthOptions::default()
     };
-    // Before any moth flies: room for the recordings (about 1 MiB per trial, generously).
+    // Before any moth flies: the cost, then room for the recordings (about 1 MiB per trial, generously).
     let trials = (a.moths as u64).saturating_mul(a.trials_per_moth as u64);
+    super::batch::check_work(&arena, trials, 1, &format!("{trials} moth trials"))?;
     crate::util::probe_output_dir(&a.out, trials.saturating_mul(1 << 20))?;
     let t0 = Instant::now();
     let s = dataset::synth(&arena, &a.arena, &a.out, &opts)

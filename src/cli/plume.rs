@@ -83,6 +83,16 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
         Some(path) => load_sensor(path)?,
     };
     let probes = parse_probes(&args.probes, &arena)?;
+    // Before the run: the cost (the plume alone, plus the map's sensors), then the directory.
+    let work = crate::experiment::cost::Work {
+        cpu_s: crate::experiment::cost::simulation_cpu_s(&arena, args.duration, false),
+        jobs: 1,
+    };
+    match work.check(&format!("{} s of plume", args.duration)) {
+        Err(message) => anyhow::bail!(message),
+        Ok(Some(warning)) => eprintln!("{warning}"),
+        Ok(None) => {}
+    }
     // Before the run: the directory takes files (maps, probe series and SVGs: a few MiB).
     crate::util::probe_output_dir(&args.out, 4 << 20)?;
 

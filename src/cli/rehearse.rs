@@ -15,7 +15,7 @@ use crate::plume::{FieldGrid, mean_concentration_ppm};
 use crate::report::svg::{PathView, RateBar, rate_bars_svg, side_by_side, trajectory_svg};
 use crate::util::write_atomic;
 
-use super::batch::{check_trials, default_jobs, interrupt_flag};
+use super::batch::{check_trials, check_work, default_jobs, interrupt_flag};
 use super::drive::{DEFAULT_ROBOT, model_for};
 
 /// The paper's real-robot results [paper 6.2, figure 15a]: (controller, successes, trials).
@@ -72,6 +72,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     }
     // Before any trial: room for the three controllers' rows.
     let rows = args.trials.saturating_mul(CONTROLLERS.len() as u64);
+    check_work(&setups[0].arena, rows, jobs, &format!("{rows} trials"))?;
     crate::util::probe_output_dir(
         &args.out,
         rows.saturating_mul(crate::experiment::batch::ROW_BYTES_ESTIMATE),

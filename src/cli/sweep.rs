@@ -13,7 +13,7 @@ use crate::experiment::sweep::{Param, SweepPoint, SweepSpec, run_sweep};
 use crate::report::svg::{RateSeries, rate_chart_svg};
 use crate::util::write_atomic;
 
-use super::batch::{check_trials, default_jobs, interrupt_flag};
+use super::batch::{check_trials, check_work, default_jobs, interrupt_flag};
 use super::drive::{DEFAULT_ROBOT, model_for};
 
 #[derive(Debug, Args)]
@@ -87,8 +87,11 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         resume: true,
         progress: true,
     };
-    // Before any trial: room for every point's rows (each point's batch probes its own too).
+    // Before any trial: the cost (from the base arena), then room for every point's rows (each
+    // point's batch probes its own too).
     let rows = args.trials.saturating_mul(spec.scales.len() as u64);
+    let base = crate::arena::Arena::load(&args.arena)?;
+    check_work(&base, rows, jobs, &format!("{rows} trials"))?;
     crate::util::probe_output_dir(&args.out, rows.saturating_mul(ROW_BYTES_ESTIMATE))?;
     let points = run_sweep(&spec, &args.out, &options, &interrupt_flag())?;
 

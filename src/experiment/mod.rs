@@ -17,6 +17,7 @@ use crate::util::{InputFile, derive_seed};
 
 pub mod batch;
 pub mod compare;
+pub mod cost;
 pub mod stats;
 pub mod sweep;
 
