@@ -179,7 +179,12 @@ impl Summary {
         let errors = outcomes.get("numerical_error").copied().unwrap_or(0);
         let n = rows.len() as u64 - errors;
         let times: Vec<f64> = rows.iter().filter_map(|r| r.time_to_source_s).collect();
-        let sin: Vec<f64> = rows.iter().filter_map(|r| r.sinuosity).collect();
+        // A numerically failed trial's path stops at the error: not a path of the strategy.
+        let sin: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.outcome != Outcome::NumericalError)
+            .filter_map(|r| r.sinuosity)
+            .collect();
         let (lo, hi) = wilson_interval(successes, n, Z_95);
         let ms = mean_sd(&sin);
         Summary {
