@@ -280,7 +280,10 @@ impl Plume {
                 if (ry0 && ny < y0) || (ry1 && ny > y1) {
                     ny = reflect(ny, y0, y1);
                 }
-                wind.project_out(&mut nx, &mut ny);
+                if !wind.project_out(&mut nx, &mut ny) {
+                    // Trapped between overlapping obstacles: stay at the last free position.
+                    (nx, ny) = (px, py);
+                }
                 *r2 += grow;
                 if nx < x0 || nx > x1 || ny < y0 || ny > y1 {
                     left += 1;

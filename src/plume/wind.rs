@@ -384,10 +384,26 @@ impl WindField {
         (u, v)
     }
 
-    /// Moves (x, y) out of every obstacle it lies in, onto the nearest surface point.
+    /// Moves (x, y) out of every obstacle it lies in, onto the nearest surface point. Returns
+    /// false when the point is still inside one: overlapping obstacles can push it from one
+    /// into another, so the passes repeat (at most [`PROJECTION_PASSES`]); the caller then keeps
+    /// the filament where it was (found by the property test `no_filament_centre_is_ever_inside_an_obstacle`).
     #[inline]
-    pub(crate) fn project_out(&self, x: &mut f64, y: &mut f64) {
+    pub(crate) fn project_out(&self, x: &mut f64, y: &mut f64) -> bool {
+        for _ in 0..PROJECTION_PASSES {
+            // One obstacle: a single push always ends outside it.
+            if !self.project_out_once(x, y) || self.obstacles.len() == 1 {
+                return true;
+            }
+        }
+        !self.project_out_once(x, y)
+    }
+
+    /// One pass of [`Self::project_out`]; true when it moved the point.
+    #[inline]
+    fn project_out_once(&self, x: &mut f64, y: &mut f64) -> bool {
         const PUSH: f64 = 1.0 + 1e-9;
+        let mut moved = false;
         for o in &self.obstacles {
             let (ex, ey) = (*x - o.cx, *y - o.cy);
             match o.shape {
@@ -402,6 +418,7 @@ impl WindField {
                         };
                         *x = o.cx + nx * o.a * PUSH;
                         *y = o.cy + ny * o.a * PUSH;
+                        moved = true;
                     }
                 }
                 Shape::Box { hx, hy, cos, sin } => {
@@ -415,9 +432,15 @@ impl WindField {
                         }
                         *x = o.cx + cos * lx - sin * ly;
                         *y = o.cy + sin * lx + cos * ly;
+                        moved = true;
                     }
                 }
             }
         }
+        moved
     }
 }
+
+/// Passes of [`WindField::project_out`] over overlapping obstacles before a filament is kept
+/// where it was instead.
+const PROJECTION_PASSES: usize = 4;
