@@ -164,3 +164,40 @@ fn an_absurd_finite_command_is_either_finite_or_reported() {
         }
     }
 }
+
+/// The other modules' checks, reached by a library user who edits validated data in code
+/// (files cannot get there: their loaders refuse non-finite numbers).
+fn bypassed(
+    edit: impl FnOnce(&mut cpt_arena::arena::Arena, &mut cpt_arena::robot::Robot),
+) -> cpt_arena::trial::TrialResult {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut arena = cpt_arena::arena::Arena::load(root.join("arenas/robot-open.toml")).unwrap();
+    let mut robot = cpt_arena::robot::Robot::load(root.join("robots/mecanum.toml")).unwrap();
+    edit(&mut arena, &mut robot);
+    let mut controller = cpt_arena::controller::PMoth::default();
+    let options = cpt_arena::trial::TrialOptions {
+        start_index: 0,
+        displacement_scale: robot.params.displacement_scale,
+        record_trajectory: false,
+    };
+    let seeds = cpt_arena::trial::TrialSeeds {
+        environment: 1,
+        controller: 2,
+    };
+    cpt_arena::trial::run_trial(&arena, &robot, &mut controller, seeds, &options).unwrap()
+}
+
+#[test]
+fn a_nan_plume_and_a_nan_sensor_are_each_named() {
+    let plume = bypassed(|a, _| a.plume.amount_ppm_m3 = f64::NAN);
+    assert_eq!(plume.outcome, Outcome::NumericalError);
+    assert_eq!(plume.numerical_error.unwrap().module, "plume");
+
+    let sensor = bypassed(|_, r| r.params.sensor.vcc_v = f64::NAN);
+    assert_eq!(sensor.outcome, Outcome::NumericalError);
+    assert_eq!(sensor.numerical_error.unwrap().module, "sensor");
+
+    // A NaN in the robot's geometry (wheel radius, mass, inertia) does not reach the pose:
+    // the drive's min/max saturations absorb it and the trial times out. Files cannot get
+    // there (the URDF loader refuses non-finite numbers); noted in issue 8's report.
+}

@@ -237,7 +237,9 @@ pub fn run_trial(
         }
         if step.is_multiple_of(sensor_every) && step > 0 {
             let v = sensor.sample(&mut noise_rng);
-            if !v.is_finite() {
+            // The ADC turns a NaN into count 0 (a float-to-int cast saturates), so the analog
+            // state is checked too, or a broken sensor would read as clean air.
+            if !v.is_finite() || !sensor.volts().is_finite() {
                 numerical_error = Some(fail(step, "sensor"));
                 outcome = Outcome::NumericalError;
                 break;

@@ -1,0 +1,118 @@
+//! Inputs found by the fuzz targets in `fuzz/` (issue 8), fed to the same loaders: each must be
+//! refused with a typed error (or accepted), never a panic. One directory per target under
+//! `tests/fuzz_regressions/`; the file name says what it found.
+use std::path::{Path, PathBuf};
+
+use cpt_arena::arena::Arena;
+use cpt_arena::dataset::recording::Recording;
+use cpt_arena::gp::GpModel;
+use cpt_arena::robot::{Robot, RobotParams};
+
+fn inputs(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz_regressions")
+        .join(target);
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Vec::new();
+    };
+    let mut v: Vec<_> = entries
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| {
+            let bytes = std::fs::read(&p).unwrap();
+            (p, bytes)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs `f` and fails with the input's name if it panics.
+fn no_panic(path: &Path, f: impl FnOnce() + std::panic::UnwindSafe) {
+    if std::panic::catch_unwind(f).is_err() {
+        panic!("{} panicked", path.display());
+    }
+}
+
+#[test]
+fn arena_inputs_give_typed_errors() {
+    for (path, bytes) in inputs("arena") {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || {
+            if let Ok(arena) = Arena::from_toml_str(&text, "fuzz.toml") {
+                let again = arena.to_toml_string();
+                Arena::from_toml_str(&again, "again.toml").expect("a valid arena round-trips");
+                let mut plume = cpt_arena::plume::Plume::from_seed(&arena, 1);
+                for _ in 0..3 {
+                    plume.step(0.05);
+                }
+            } else if let Err(e) = Arena::from_toml_str(&text, "fuzz.toml") {
+                assert!(e.to_string().contains("fuzz.toml"), "{e}");
+            }
+        });
+    }
+}
+
+#[test]
+fn robot_inputs_give_typed_errors() {
+    for (path, bytes) in inputs("robot") {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || {
+            let (toml, urdf) = text.split_once('\0').unwrap_or((&text, ""));
+            let Ok(params) = RobotParams::from_toml_str(toml, Path::new("fuzz.toml")) else {
+                return;
+            };
+            match Robot::from_parts(urdf, Path::new("fuzz.urdf"), params, Path::new("fuzz.toml")) {
+                Ok(robot) => {
+                    let _ = robot.drive();
+                    let _ = robot.max_forward_speed_mps();
+                }
+                Err(e) => assert!(e.to_string().contains("fuzz."), "{e}"),
+            }
+        });
+    }
+}
+
+#[test]
+fn recording_inputs_give_typed_errors() {
+    for (path, bytes) in inputs("recording") {
+        no_panic(&path, || {
+            let Some((&n, rest)) = bytes.split_first() else {
+                return;
+            };
+            let text = String::from_utf8_lossy(rest);
+            let r = Recording::parse_csv(&text, Path::new("fuzz.csv"), usize::from(n % 64), "a");
+            if let Err(e) = r {
+                assert!(e.to_string().contains("fuzz.csv"), "{e}");
+            }
+        });
+    }
+}
+
+#[test]
+fn model_inputs_give_typed_errors() {
+    for (path, bytes) in inputs("model") {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || {
+            match GpModel::from_json(&text, Path::new("fuzz.json")) {
+                Ok(model) => {
+                    let p = model.predict(&vec![0.5; model.input_dim()]).unwrap();
+                    assert!(p.mean.iter().chain(&p.std).all(|v| v.is_finite()));
+                }
+                Err(e) => assert!(e.to_string().contains("fuzz.json"), "{e}"),
+            }
+        });
+    }
+}
+
+#[test]
+fn command_lines_give_clap_errors() {
+    use clap::Parser;
+    for (path, bytes) in inputs("cli") {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || {
+            let args = std::iter::once("cpt-arena").chain(text.split('\0'));
+            let _ = cpt_arena::cli::Cli::try_parse_from(args);
+        });
+    }
+}
