@@ -1,6 +1,7 @@
 //! Inputs found by the fuzz targets in `fuzz/` (issue 8), fed to the same loaders: each must be
 //! refused with a typed error (or accepted), never a panic. One directory per target under
-//! `tests/fuzz_regressions/`; the file name says what it found.
+//! `tests/fuzz_regressions/`; the file name says what it found. The committed seed corpora of
+//! `fuzz/corpus/` are replayed too.
 use std::path::{Path, PathBuf};
 
 use cpt_arena::arena::Arena;
@@ -8,14 +9,17 @@ use cpt_arena::dataset::recording::Recording;
 use cpt_arena::gp::GpModel;
 use cpt_arena::robot::{Robot, RobotParams};
 
+/// The regression inputs of `target`, then its committed seed corpus (`fuzz/corpus/<target>`).
 fn inputs(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fuzz_regressions")
-        .join(target);
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return Vec::new();
-    };
-    let mut v: Vec<_> = entries
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dirs = [
+        root.join("tests/fuzz_regressions").join(target),
+        root.join("fuzz/corpus").join(target),
+    ];
+    let mut v: Vec<_> = dirs
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
         .map(|e| e.unwrap().path())
         .filter(|p| p.is_file())
         .map(|p| {
@@ -24,6 +28,7 @@ fn inputs(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
         })
         .collect();
     v.sort();
+    assert!(!v.is_empty(), "no inputs for {target}");
     v
 }
 
