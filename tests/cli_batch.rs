@@ -35,6 +35,13 @@ fn batch(out: &Path, extra: &[&str]) -> Output {
     run(&args)
 }
 
+/// Asserts that two batch directories hold the same bytes in each of `files`.
+fn assert_same(a: &Path, b: &Path, files: &[&str]) {
+    for f in files {
+        assert_eq!(read(a.join(f)), read(b.join(f)), "{f} differs");
+    }
+}
+
 fn read(p: PathBuf) -> Vec<u8> {
     std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -47,14 +54,7 @@ fn jobs_and_shards_give_the_same_rows() {
     assert!(batch(&one, &["--jobs", "1"]).status.success());
     let o = batch(&two, &["--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(
-        read(one.join("trials.jsonl")),
-        read(two.join("trials.jsonl"))
-    );
-    assert_eq!(
-        read(one.join("summary.json")),
-        read(two.join("summary.json"))
-    );
+    assert_same(&one, &two, &["trials.jsonl", "summary.json"]);
     let text = String::from_utf8(read(one.join("trials.jsonl"))).unwrap();
     assert_eq!(text.lines().count(), 12);
 
@@ -154,14 +154,7 @@ fn kill_then_resume_equals_an_uninterrupted_run() {
     resume.arg("--resume");
     let o = resume.output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(
-        read(whole.join("trials.jsonl")),
-        read(killed.join("trials.jsonl"))
-    );
-    assert_eq!(
-        read(whole.join("summary.json")),
-        read(killed.join("summary.json"))
-    );
+    assert_same(&whole, &killed, &["trials.jsonl", "summary.json"]);
 }
 
 #[test]

@@ -29,6 +29,28 @@ pub(crate) struct FlowObstacle {
     pub wake_inv_b2: f64,
 }
 
+impl FlowObstacle {
+    /// An obstacle of flow radius `a` at (cx, cy); the free stream and the wake are set later,
+    /// once the mean flow is known.
+    fn at(cx: f64, cy: f64, a: f64, shape: Shape) -> FlowObstacle {
+        FlowObstacle {
+            cx,
+            cy,
+            a,
+            a2: a * a,
+            shape,
+            vx_inf: 0.0,
+            vy_inf: 0.0,
+            wake_ux: 1.0,
+            wake_uy: 0.0,
+            wake_peak_m2ps: 0.0,
+            wake_length_m: 0.0,
+            wake_inv_length: 0.0,
+            wake_inv_b2: 1.0 / (1.5625 * a * a),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Shape {
     Circle,
@@ -103,21 +125,9 @@ impl WindField {
             .obstacles
             .iter()
             .map(|o| match *o {
-                Obstacle::Circle { x_m, y_m, radius_m } => FlowObstacle {
-                    cx: x_m,
-                    cy: y_m,
-                    a: radius_m,
-                    a2: radius_m * radius_m,
-                    shape: Shape::Circle,
-                    vx_inf: 0.0,
-                    vy_inf: 0.0,
-                    wake_ux: 1.0,
-                    wake_uy: 0.0,
-                    wake_peak_m2ps: 0.0,
-                    wake_length_m: 0.0,
-                    wake_inv_length: 0.0,
-                    wake_inv_b2: 1.0 / (1.5625 * radius_m * radius_m),
-                },
+                Obstacle::Circle { x_m, y_m, radius_m } => {
+                    FlowObstacle::at(x_m, y_m, radius_m, Shape::Circle)
+                }
                 Obstacle::Box {
                     x_m,
                     y_m,
@@ -125,27 +135,16 @@ impl WindField {
                     size_y_m,
                     angle_rad,
                 } => {
+                    // The potential flow of the circle of equal area; filaments still keep out
+                    // of the exact box.
                     let a = (size_x_m * size_y_m / std::f64::consts::PI).sqrt();
-                    FlowObstacle {
-                        cx: x_m,
-                        cy: y_m,
-                        a,
-                        a2: a * a,
-                        shape: Shape::Box {
-                            hx: 0.5 * size_x_m,
-                            hy: 0.5 * size_y_m,
-                            cos: angle_rad.cos(),
-                            sin: angle_rad.sin(),
-                        },
-                        vx_inf: 0.0,
-                        vy_inf: 0.0,
-                        wake_ux: 1.0,
-                        wake_uy: 0.0,
-                        wake_peak_m2ps: 0.0,
-                        wake_length_m: 0.0,
-                        wake_inv_length: 0.0,
-                        wake_inv_b2: 1.0 / (1.5625 * a * a),
-                    }
+                    let shape = Shape::Box {
+                        hx: 0.5 * size_x_m,
+                        hy: 0.5 * size_y_m,
+                        cos: angle_rad.cos(),
+                        sin: angle_rad.sin(),
+                    };
+                    FlowObstacle::at(x_m, y_m, a, shape)
                 }
             })
             .collect();
