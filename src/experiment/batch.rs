@@ -26,13 +26,17 @@ use crate::util::write_atomic;
 /// One shard of a batch: trials I, I + K, I + 2K, ...
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
+    /// I: this shard's number, in `0..count`.
     pub index: u64,
+    /// K: how many shards the batch is split into (at least 1).
     pub count: u64,
 }
 
 impl Shard {
+    /// The whole batch as one shard (`0/1`).
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
 
+    /// True when trial index `trial` belongs to this shard.
     pub fn contains(&self, trial: u64) -> bool {
         trial % self.count == self.index
     }
@@ -70,16 +74,23 @@ impl std::fmt::Display for Shard {
 /// `experiment.json`: what a batch directory holds.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Experiment {
+    /// The program that wrote it (`cpt-arena`).
     pub program: String,
+    /// The program's version; a resume with another version is refused.
     pub version: String,
+    /// The input files with their SHA-256, the controller and the displacement scale.
     pub inputs: Inputs,
+    /// The master seed from which every trial's seeds are derived.
     pub master_seed: u64,
+    /// Trials in the whole batch (all shards together).
     pub trials: u64,
     /// None for a whole batch (and for a merge of all its shards).
     pub shard: Option<Shard>,
 }
 
 impl Experiment {
+    /// The record of a batch of `trials` trials of `inputs` under `master_seed`, run as `shard`
+    /// (stored as `None` for [`Shard::WHOLE`]).
     pub fn new(inputs: Inputs, master_seed: u64, trials: u64, shard: Shard) -> Experiment {
         Experiment {
             program: env!("CARGO_PKG_NAME").into(),
@@ -101,9 +112,13 @@ impl Experiment {
 /// Hashes of the inputs, repeated on every row so a row carries its own provenance.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RowInputs {
+    /// SHA-256 of the arena file (hex).
     pub arena: String,
+    /// SHA-256 of the robot URDF (hex).
     pub robot_urdf: String,
+    /// SHA-256 of the robot TOML (hex).
     pub robot_toml: String,
+    /// SHA-256 of the GP model file (hex; GP controller only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
 }
@@ -111,25 +126,42 @@ pub struct RowInputs {
 /// One line of `trials.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialRow {
+    /// The trial's index in the batch (0, 1, 2, ...).
     pub index: u64,
+    /// Which of the arena's `[[start]]` poses it began from.
     pub start_index: usize,
+    /// Environment and controller seeds, derived from (master seed, index).
     pub seeds: TrialSeeds,
+    /// How the trial ended.
     pub outcome: Outcome,
+    /// Simulated time at which the source was reached, s (successes only).
     pub time_to_source_s: Option<f64>,
+    /// Simulated time at which the trial ended, s.
     pub end_time_s: f64,
+    /// Distance travelled by the robot's centre, m.
     pub path_length_m: f64,
+    /// Path length over the start-to-source distance (dimensionless; null if the robot started
+    /// on the source).
     pub sinuosity: Option<f64>,
+    /// Distance from the robot's centre to the source at the end, m.
     pub final_distance_m: f64,
+    /// Where the trial went numerically wrong (`numerical_error` outcome only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub numerical_error: Option<NumericalErrorRow>,
+    /// Hashes of the inputs, so that a row carries its own provenance.
     pub inputs: RowInputs,
+    /// The program version that ran the trial.
     pub version: String,
 }
 
+/// Where a trial became non-finite, as written in `trials.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NumericalErrorRow {
+    /// The physics step at which a non-finite value was found.
     pub step: u64,
+    /// Its simulated time, s.
     pub t_s: f64,
+    /// The module whose state became non-finite (`world`, `plume`, `sensor`, `controller`).
     pub module: String,
 }
 
@@ -146,8 +178,11 @@ impl From<&NumericalError> for NumericalErrorRow {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// Trials counted (numerical errors excluded).
     pub n: u64,
+    /// Trials that reached the source.
     pub successes: u64,
+    /// `successes / n` (0 when `n` is 0).
     pub rate: f64,
     /// 95 % Wilson score interval of the rate.
     pub rate_ci95: [f64; 2],
@@ -155,15 +190,22 @@ pub struct Summary {
     pub outcomes: BTreeMap<String, u64>,
     /// Median and quartiles of the time to source over successes, s.
     pub time_to_source_s: Option<Quartiles>,
+    /// Mean sinuosity over the trials that have one (numerical errors excluded).
     pub sinuosity_mean: Option<f64>,
+    /// Sample standard deviation of the sinuosity.
     pub sinuosity_sd: Option<f64>,
+    /// The experiment summarised.
     pub experiment: Experiment,
 }
 
+/// First quartile, median and third quartile of a sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Quartiles {
+    /// First quartile (25 %).
     pub q1: f64,
+    /// Median (50 %).
     pub median: f64,
+    /// Third quartile (75 %).
     pub q3: f64,
 }
 
@@ -209,36 +251,64 @@ impl Summary {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BatchError {
+    /// A file of the batch directory could not be read or written.
     #[error("{}: {cause}", path.display())]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         cause: std::io::Error,
     },
+    /// The directory holds a different experiment (other inputs, seed, trial count, shard or
+    /// program version).
     #[error(
         "{}: holds the results of another experiment ({difference}); choose a new --out directory or delete it",
         dir.display()
     )]
-    OtherExperiment { dir: PathBuf, difference: String },
+    OtherExperiment {
+        /// The batch directory.
+        dir: PathBuf,
+        /// The first difference found, in words.
+        difference: String,
+    },
+    /// The directory already holds results of this experiment and `resume` was not asked for.
     #[error(
         "{}: already holds results; add --resume to continue them, or choose a new --out directory",
         dir.display()
     )]
-    Exists { dir: PathBuf },
+    Exists {
+        /// The batch directory.
+        dir: PathBuf,
+    },
+    /// A line of `trials.jsonl` (or `experiment.json`) is not what this program writes.
     #[error("{}: line {line}: {problem}", path.display())]
     BadRow {
+        /// The file.
         path: PathBuf,
+        /// The line number, from 1.
         line: usize,
+        /// What is wrong with it.
         problem: String,
     },
+    /// A trial could not be set up (for example a start pose the robot does not fit).
     #[error("trial {index}: {cause}")]
     Trial {
+        /// The trial's index.
         index: u64,
+        /// Why it could not run.
         cause: crate::trial::TrialError,
     },
+    /// The stop flag was raised (Ctrl-C); every finished trial is on disk.
     #[error(
         "interrupted after {done} of {total} trials; run the same command with --resume to finish"
     )]
-    Interrupted { done: u64, total: u64 },
+    Interrupted {
+        /// Trials of this shard finished and written.
+        done: u64,
+        /// Trials of this shard in all.
+        total: u64,
+    },
+    /// The output directory failed the pre-flight probe (not writable, or too little space).
     #[error(transparent)]
     OutputDir(#[from] crate::util::OutputDirError),
 }
@@ -356,7 +426,9 @@ pub fn read_rows(path: &Path, repair: bool) -> Result<Vec<TrialRow>, BatchError>
 /// Options of a batch run.
 #[derive(Debug, Clone)]
 pub struct BatchOptions {
+    /// Worker threads (0 is taken as 1). The results do not depend on it.
     pub jobs: usize,
+    /// Continue the trials already in the directory instead of refusing it.
     pub resume: bool,
     /// Show a progress bar on stderr.
     pub progress: bool,
@@ -597,12 +669,26 @@ pub fn read_batch(dir: &Path) -> Result<(Experiment, Vec<TrialRow>), BatchError>
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MergeError {
+    /// A shard directory could not be read, or the merged one written.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// A directory is not a shard, belongs to another experiment, is given twice, or is
+    /// unfinished.
     #[error("{}: {problem}", dir.display())]
-    Mismatch { dir: PathBuf, problem: String },
+    Mismatch {
+        /// The shard directory.
+        dir: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// Some shards of the batch were not given.
     #[error("shards {missing} of {count} are missing")]
-    Missing { missing: String, count: u64 },
+    Missing {
+        /// The missing shard numbers, comma-separated.
+        missing: String,
+        /// K, the number of shards.
+        count: u64,
+    },
 }
 
 /// Merges the shard directories of one batch into `out`: the same `experiment.json`,

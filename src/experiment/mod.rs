@@ -25,13 +25,20 @@ pub mod sweep;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
+    /// The paper's data-driven controller: a displacement drawn from the GP model's predictive
+    /// distribution given the last four sensor samples (needs a model file).
     Gp,
+    /// P-Moth, the programmed silkworm moth: surge on a hit, then zigzag, then loop until the
+    /// next hit.
     Pmoth,
+    /// Casting: upwind at an angle to the wind while in the plume, crosswind back once it is lost.
     Casting,
+    /// The random walk, the floor every strategy must beat.
     Random,
 }
 
 impl ControllerKind {
+    /// Every built-in controller, in the order tables and summaries list them.
     pub const ALL: [ControllerKind; 4] = [
         ControllerKind::Gp,
         ControllerKind::Pmoth,
@@ -39,6 +46,7 @@ impl ControllerKind {
         ControllerKind::Random,
     ];
 
+    /// The name used on the command line (`--controller`) and in every output file.
     pub fn as_str(&self) -> &'static str {
         match self {
             ControllerKind::Gp => "gp",
@@ -68,33 +76,48 @@ impl FromStr for ControllerKind {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SetupError {
+    /// The arena file could not be read or is invalid.
     #[error(transparent)]
     Arena(#[from] crate::arena::ArenaError),
+    /// The robot files (URDF and the TOML beside it) could not be read or are invalid.
     #[error(transparent)]
     Robot(#[from] crate::robot::RobotError),
+    /// An input file could not be read to record its SHA-256.
     #[error("{}: cannot read: {cause}", path.display())]
     Io {
+        /// The file that could not be read.
         path: PathBuf,
+        /// The operating system's error.
         cause: std::io::Error,
     },
+    /// The displacement scale is zero, negative or not finite.
     #[error("the displacement scale must be a positive number, got {0}")]
     BadScale(f64),
+    /// A model file was given for a controller that does not use one.
     #[error("{}: a model is only used by the gp controller, not by {controller}", path.display())]
     ModelNotUsed {
+        /// The controller that was asked for.
         controller: &'static str,
+        /// The model file that would be ignored.
         path: PathBuf,
     },
+    /// The GP controller was asked for without a model file.
     #[error("the gp controller needs a model (--model FILE)")]
     ModelMissing,
+    /// The model file could not be read, is invalid, or its fast variance could not be prepared.
     #[error(transparent)]
     Model(#[from] crate::gp::GpError),
+    /// The model's input dimension differs from the number of sensor samples per control period.
     #[error(
         "{}: the model takes {found} inputs, but the robot gives its controller {expected} sensor samples per control period (steps.control_s / steps.sensor_s in the arena): it does not match the robot's sensor",
         path.display()
     )]
     ModelInputs {
+        /// The model file.
         path: PathBuf,
+        /// Inputs the model takes.
         found: usize,
+        /// Sensor samples per control period (`steps.control_s / steps.sensor_s`).
         expected: usize,
     },
 }
@@ -102,9 +125,13 @@ pub enum SetupError {
 /// The inputs of one experiment, as recorded beside its results.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Inputs {
+    /// The arena TOML file.
     pub arena: InputFile,
+    /// The robot's URDF file.
     pub robot_urdf: InputFile,
+    /// The robot TOML beside the URDF (drive, sensor and calibration parameters).
     pub robot_toml: InputFile,
+    /// The controller's name: a built-in [`ControllerKind::as_str`] or a custom name.
     pub controller: String,
     /// The GP model file (GP controller only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -118,14 +145,19 @@ pub type ControllerFactory = Arc<dyn Fn() -> Box<dyn Controller> + Send + Sync>;
 
 /// One configured experiment: everything a trial needs except its index.
 pub struct Setup {
+    /// The arena: geometry, plume, clocks and start poses.
     pub arena: Arena,
+    /// The robot: footprint, wheels, motors, sensor and calibration.
     pub robot: Robot,
+    /// The built-in controller (ignored when `custom` is set).
     pub controller: ControllerKind,
     /// The GP model (GP controller only), shared read-only by every trial.
     pub model: Option<Arc<GpModel>>,
     /// A user's controller (see [`Setup::custom`]); when set it replaces `controller`.
     pub custom: Option<ControllerFactory>,
+    /// The factor applied to every displacement the controller asks for (dimensionless).
     pub displacement_scale: f64,
+    /// What was loaded, with SHA-256 digests, as written beside the results.
     pub inputs: Inputs,
 }
 
@@ -273,14 +305,20 @@ pub fn trial_seeds(master: u64, index: u64) -> TrialSeeds {
 /// One finished trial of an experiment.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrialRecord {
+    /// The trial's index in the experiment (0, 1, 2, ...).
     pub index: u64,
+    /// Which of the arena's `[[start]]` poses it began from (`index` modulo their count).
     pub start_index: usize,
+    /// The seeds derived from (master seed, index) by [`trial_seeds`].
     pub seeds: TrialSeeds,
+    /// Outcome and metrics of the trial.
     #[serde(flatten)]
     pub result: TrialResult,
 }
 
 impl TrialRecord {
+    /// True when the robot reached the source (its centre within the arena's success radius,
+    /// 250 mm in the shipped arenas) before the time limit.
     pub fn is_success(&self) -> bool {
         self.result.outcome == Outcome::Success
     }

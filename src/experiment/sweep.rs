@@ -12,6 +12,7 @@ use super::{ControllerKind, Setup, SetupError};
 pub struct Param {
     /// `robot.` or `arena.` followed by a dotted TOML path.
     pub key: String,
+    /// The values to try, as written on the command line (a number, `true`/`false`, or text).
     pub values: Vec<String>,
 }
 
@@ -38,22 +39,34 @@ impl std::str::FromStr for Param {
 /// One point of a sweep and its result.
 #[derive(Debug, Clone)]
 pub struct SweepPoint {
+    /// The displacement scale at this point (dimensionless).
     pub scale: f64,
     /// The swept parameter's value at this point.
     pub value: Option<String>,
+    /// The point's batch directory (`points/pNNN` under the sweep's directory).
     pub dir: PathBuf,
+    /// The point's batch summary.
     pub summary: Summary,
 }
 
+/// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SweepError {
+    /// A point's experiment could not be set up (its files, scale or model).
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// A point's batch failed or was interrupted.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// The swept parameter could not be written into a copy of its file.
     #[error("{}: {problem}", path.display())]
-    Param { path: PathBuf, problem: String },
+    Param {
+        /// The file the parameter was to be set in.
+        path: PathBuf,
+        /// What went wrong.
+        problem: String,
+    },
 }
 
 fn toml_value(text: &str) -> toml::Value {
@@ -110,14 +123,21 @@ fn write_with(
 
 /// The inputs of one sweep.
 pub struct SweepSpec<'a> {
+    /// The arena file.
     pub arena: &'a Path,
+    /// The robot URDF (its TOML beside it).
     pub robot: &'a Path,
+    /// The controller run at every point.
     pub controller: ControllerKind,
+    /// The GP model file (GP controller only).
     pub model: Option<&'a Path>,
     /// Scales to sweep (None: the robot file's).
     pub scales: Vec<Option<f64>>,
+    /// The file parameter swept with every scale, if any (points are scales x values).
     pub param: Option<Param>,
+    /// Trials per point.
     pub trials: u64,
+    /// The master seed, the same at every point (so the points differ only by the sweep).
     pub master_seed: u64,
 }
 
