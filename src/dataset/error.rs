@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use crate::arena::ArenaError;
-use crate::gp::GpError;
 
 /// Everything that can go wrong while simulating, reading recordings or building a training set.
 #[derive(Debug, thiserror::Error)]
@@ -138,9 +137,6 @@ pub enum DatasetError {
     /// An arena error, passed through unchanged.
     #[error(transparent)]
     Arena(#[from] ArenaError),
-    /// A GP engine error, passed through unchanged.
-    #[error(transparent)]
-    Gp(#[from] GpError),
 }
 
 impl DatasetError {

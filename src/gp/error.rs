@@ -109,6 +109,17 @@ pub enum GpError {
         /// What failed.
         message: String,
     },
+    /// A matrix decomposition other than the Cholesky factorisation failed (the
+    /// eigen-decomposition of K behind the fast variance path).
+    #[error("{what} failed (N = {n}): {message}")]
+    Decomposition {
+        /// Which decomposition.
+        what: &'static str,
+        /// Number of training rows (K is N x N).
+        n: usize,
+        /// The linear-algebra library's report.
+        message: String,
+    },
     /// A model file is not valid JSON or misses fields.
     #[error("{path}: {message}")]
     ModelFormat {

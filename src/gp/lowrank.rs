@@ -92,8 +92,10 @@ impl LowRankVariance {
             MemStack::new(&mut mem),
             params,
         )
-        .map_err(|e| GpError::Optimizer {
-            message: format!("eigen-decomposition of K failed: {e:?}"),
+        .map_err(|e| GpError::Decomposition {
+            what: "eigen-decomposition of K",
+            n,
+            message: format!("{e:?}"),
         })?;
         drop(k);
         let mut order: Vec<usize> = (0..n).collect();
