@@ -14,8 +14,11 @@ use super::drive::ExperimentArgs;
 /// The most trials one command accepts (a 300 s trial takes about 0.3 s of CPU).
 pub const MAX_TRIALS: u64 = 10_000_000;
 
+/// Flags of `cpt-arena batch`.
 #[derive(Debug, Args)]
 pub struct BatchArgs {
+    /// The experiment's files and controller (`--arena`, `--controller`, `--model`, `--robot`,
+    /// `--scale`).
     #[command(flatten)]
     pub experiment: ExperimentArgs,
     /// Number of trials (indices 0 .. N-1).
@@ -58,10 +61,44 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     .clone()
 }
 
+/// The worker threads used when `--jobs` is not given: the parallelism the process may use
+/// ([`std::thread::available_parallelism`]), or 1 when that cannot be determined.
 pub fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
+/// The most worker threads `--jobs` accepts.
+pub const MAX_JOBS: usize = 1024;
+
+/// The `--jobs` of `batch`, `sweep` and `rehearse`: the value given, which must be between 1
+/// and [`MAX_JOBS`], or [`default_jobs`].
+pub fn jobs(given: Option<usize>) -> anyhow::Result<usize> {
+    let jobs = given.unwrap_or_else(default_jobs);
+    if jobs == 0 || jobs > MAX_JOBS {
+        bail!("--jobs must be between 1 and {MAX_JOBS}, got {jobs}");
+    }
+    Ok(jobs)
+}
+
+/// The exit code of a command stopped by Ctrl-C: 130 (128 + SIGINT), as shells report an
+/// interrupted command.
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// For `sweep` and `rehearse`, which always resume: when `e` is an interruption, prints how far
+/// the batch (`what`, e.g. "the gp batch in rehearsal/gp") got and that the same command
+/// continues it, and gives [`EXIT_INTERRUPTED`]; `None` for any other error.
+pub fn interrupted_batch(e: &BatchError, what: &str) -> Option<ExitCode> {
+    let BatchError::Interrupted { done, total } = e else {
+        return None;
+    };
+    eprintln!(
+        "interrupted after {done} of {total} trials of {what}; the finished trials are kept: run the same command again to continue"
+    );
+    Some(ExitCode::from(EXIT_INTERRUPTED))
+}
+
+/// Checks a `--trials` count before any work: an error when it is 0 or more than
+/// [`MAX_TRIALS`] (the message gives the CPU-hours so many trials would take).
 pub fn check_trials(trials: u64) -> anyhow::Result<()> {
     if trials == 0 {
         bail!("--trials must be at least 1");
@@ -90,6 +127,10 @@ pub fn check_work(
     Ok(())
 }
 
+/// Prints a batch summary on one line of standard error, after `label`: successes out of the
+/// trials counted, the success rate with its 95 % Wilson interval, the median time to source
+/// with its quartiles (s, over successes) and the sinuosity's mean +- standard deviation; `-`
+/// where there is no value (no success, or no trial with a sinuosity).
 pub fn print_summary(label: &str, s: &Summary) {
     let t = s.time_to_source_s.as_ref().map_or("-".to_string(), |q| {
         format!("{:.1} s [{:.1}, {:.1}]", q.median, q.q1, q.q3)
@@ -108,12 +149,18 @@ pub fn print_summary(label: &str, s: &Summary) {
     );
 }
 
+/// Runs `cpt-arena batch`: checks `--trials`, `--jobs` (1 to 1024) and the estimated cost, loads
+/// the experiment, then runs its trials (or those of `--shard`) into `--out` with
+/// [`run_batch`] (`experiment.json`, `trials.jsonl`, `timing.jsonl`, `summary.json`), keeping
+/// the finished trials of an earlier run with `--resume`, and prints the summary to standard
+/// error.
+///
+/// Returns exit code 0 when the batch is complete, and 130 (128 + SIGINT) when Ctrl-C stopped
+/// it: the finished trials are flushed, so `--resume` continues it. Bad flags, unreadable
+/// inputs, refused work and a directory holding another experiment are errors.
 pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     check_trials(args.trials)?;
-    let jobs = args.jobs.unwrap_or_else(default_jobs);
-    if jobs == 0 || jobs > 1024 {
-        bail!("--jobs must be between 1 and 1024, got {jobs}");
-    }
+    let jobs = jobs(args.jobs)?;
     let setup = args.experiment.setup()?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let experiment = Experiment::new(setup.inputs.clone(), args.seed, args.trials, shard);
@@ -135,8 +182,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
         }
         Err(e @ BatchError::Interrupted { .. }) => {
             eprintln!("{e}");
-            // 128 + SIGINT, as shells report an interrupted command.
-            Ok(ExitCode::from(130))
+            Ok(ExitCode::from(EXIT_INTERRUPTED))
         }
         Err(e) => Err(e.into()),
     }

@@ -7,6 +7,7 @@ use clap::Args;
 
 use crate::experiment::compare::compare;
 
+/// Flags of `cpt-arena compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// The base batch directory.
@@ -24,6 +25,14 @@ pub struct CompareArgs {
     pub allow_different: bool,
 }
 
+/// Runs `cpt-arena compare`: tests whether the candidate batch's success rate is worse than the
+/// base's ([`compare`]: McNemar's exact test on the same seeds, Fisher's otherwise, one-sided)
+/// and prints to standard output both rates with their 95 % intervals, the test's p-value and
+/// the verdict, or with `--json` the whole comparison as JSON.
+///
+/// Returns exit code 1 when the candidate is worse at `--alpha` and 0 otherwise. An `--alpha`
+/// outside (0, 1), an unreadable batch, a batch without finished trials, or batches on
+/// different arena or robot files without `--allow-different` is an error.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let c = compare(
         &args.base,

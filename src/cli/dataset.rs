@@ -14,10 +14,12 @@ use crate::gp::{FitOptions, GpModel, io};
 /// The paper's training pipeline: synthetic moths in the wind tunnel, or real recordings.
 #[derive(Debug, Args)]
 pub struct DatasetArgs {
+    /// The step to run: `synth` or `build`.
     #[command(subcommand)]
     pub command: DatasetCommand,
 }
 
+/// The subcommands of `cpt-arena dataset`.
 #[derive(Debug, Subcommand)]
 pub enum DatasetCommand {
     /// Run synthetic moths in a wind tunnel; write recordings, training.csv and summary.json.
@@ -26,6 +28,7 @@ pub enum DatasetCommand {
     Build(BuildArgs),
 }
 
+/// Flags of `cpt-arena dataset synth`.
 #[derive(Debug, Args)]
 pub struct SynthArgs {
     /// Wind-tunnel arena with a `[sensor_array]` table (arenas/tunnel-open.toml).
@@ -48,6 +51,7 @@ pub struct SynthArgs {
     pub max_rows: usize,
 }
 
+/// Flags of `cpt-arena dataset build`.
 #[derive(Debug, Args)]
 pub struct BuildArgs {
     /// Directory of recording CSVs (frame,t_s,x_m,y_m,heading_rad,s00..; see the README).
@@ -78,6 +82,16 @@ pub struct TrainArgs {
     pub out: PathBuf,
 }
 
+/// Runs a `dataset` subcommand and returns exit code 0.
+///
+/// `synth` checks the cost of `--moths` x `--trials-per-moth` trials and that `--out` can take
+/// about 1 MiB per trial, flies the synthetic moths in the wind tunnel ([`dataset::synth`]) and
+/// writes `recordings/*.csv` (+ `.json`), `training.csv` and `summary.json` into `--out`.
+/// `build` reads every recording CSV of `--recordings` and writes the training CSV `--out`
+/// ([`dataset::build_training`]). Both print to standard output the moths' success rate (95 %
+/// Wilson interval), their mean speed in mm/s and the training rows kept out of the rows of the
+/// selected trials. An unreadable arena (or one without a `[sensor_array]`), refused work, an
+/// unwritable output and a malformed recording are errors.
 pub fn run(args: DatasetArgs) -> anyhow::Result<ExitCode> {
     match args.command {
         DatasetCommand::Synth(a) => synth(a),

@@ -60,6 +60,7 @@ pub fn model_for(
     }
 }
 
+/// Flags of `cpt-arena drive`.
 #[derive(Debug, Args)]
 pub struct DriveArgs {
     /// Arena file (TOML).
@@ -82,6 +83,7 @@ pub struct DriveArgs {
     pub json: bool,
 }
 
+/// Flags of `cpt-arena calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Robot URDF (with its TOML beside it) or robot TOML.
@@ -111,6 +113,16 @@ fn parse_velocity(s: &str) -> Result<BodyVelocity, String> {
     Ok(BodyVelocity::new(v[0], v[1], v[2]))
 }
 
+/// Runs `cpt-arena drive`: places the robot at the arena's start pose `--start` and drives it
+/// open loop at the body-frame `--velocity` for `--duration` s ([`world::drive`]), then prints
+/// to standard output the command, the PWM sent, the commanded and achieved displacement (m),
+/// the along-track ratio and cross-track error, the heading drift and the mean slip of each
+/// wheel, or with `--json` the whole report as JSON.
+///
+/// Returns exit code 0. A duration that is not a positive number of seconds or is longer than
+/// an hour (or than the arena's time limit, when that is longer), a start index the arena does
+/// not have, unreadable files and a start pose where the robot overlaps a wall or an obstacle
+/// are errors.
 pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
     let arena = Arena::load(&args.arena)?;
     let robot = Robot::load(&args.robot)?;
@@ -180,6 +192,12 @@ pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Runs `cpt-arena calibrate`: measures the robot on its own ([`world::calibrate`]) and prints
+/// to standard output the robot file's notes, the dead band (the first PWM that moves the
+/// robot) and the forward speed at full PWM, a PWM sweep (wheel speed in rad/s, forward speed
+/// in m/s) and commanded against achieved speed per direction (ratio, direction error, mean
+/// slip), or with `--json` the whole calibration as JSON. Returns exit code 0; an unreadable
+/// robot file is an error.
 pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let robot = Robot::load(&args.robot)?;
     let cal = world::calibrate(&robot);
@@ -191,10 +209,22 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     for note in &robot.geometry.notes {
         println!("  note: {note}");
     }
-    println!(
-        "  dead band: the robot first moves at PWM {}; full PWM gives {:.3} m/s forward",
-        cal.deadband_pwm, cal.max_forward_speed_mps
-    );
+    match cal.deadband_pwm {
+        Some(pwm) => println!(
+            "  dead band: the robot first moves at PWM {pwm}; full PWM gives {:.3} m/s forward",
+            cal.max_forward_speed_mps
+        ),
+        None => {
+            println!(
+                "  dead band: none found: the robot does not move at any PWM up to {} ({:.4} m/s forward at full PWM)",
+                robot.params.motor.pwm_max, cal.max_forward_speed_mps
+            );
+            eprintln!(
+                "warning: {}: the robot does not move even at full PWM; check wheels.mu_traction, motor.max_wheel_speed_rad_s and the [calibration] table",
+                robot.params_path.display()
+            );
+        }
+    }
     println!();
     println!("  PWM (all wheels)  wheel rad/s  forward m/s");
     for row in &cal.pwm_sweep {

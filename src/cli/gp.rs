@@ -11,10 +11,12 @@ use crate::gp::{FitOptions, GpModel, io};
 /// Gaussian-process regression: fit a model to training data, predict with a saved model.
 #[derive(Debug, Args)]
 pub struct GpArgs {
+    /// The subcommand to run: `fit` or `predict`.
     #[command(subcommand)]
     pub command: GpCommand,
 }
 
+/// The subcommands of `cpt-arena gp`.
 #[derive(Debug, Subcommand)]
 pub enum GpCommand {
     /// Fit hyperparameters by maximising the log marginal likelihood and save the model.
@@ -23,6 +25,7 @@ pub enum GpCommand {
     Predict(PredictArgs),
 }
 
+/// Flags of `cpt-arena gp fit`.
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// Training CSV with header c0,c1,c2,c3,dx,dy (inputs, then outputs).
@@ -42,6 +45,7 @@ pub struct FitArgs {
     pub seed: u64,
 }
 
+/// Flags of `cpt-arena gp predict`.
 #[derive(Debug, Args)]
 pub struct PredictArgs {
     /// Model file written by `gp fit`.

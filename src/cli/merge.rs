@@ -6,6 +6,7 @@ use clap::Args;
 
 use crate::experiment::batch::merge_shards;
 
+/// Flags of `cpt-arena merge`.
 #[derive(Debug, Args)]
 pub struct MergeArgs {
     /// The shard directories (each from `batch --shard I/K`).
@@ -16,6 +17,11 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
+/// Runs `cpt-arena merge`: merges the shard directories into `--out` ([`merge_shards`]: the
+/// `experiment.json`, `trials.jsonl` and `summary.json` one machine would have written), prints
+/// the merged summary to standard error and returns exit code 0. A directory that is not a
+/// finished shard of the same batch, a shard given twice, a missing shard, and unreadable or
+/// unwritable files are errors.
 pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
     let summary = merge_shards(&args.dirs, &args.out)?;
     super::batch::print_summary(&format!("merged ({})", args.out.display()), &summary);

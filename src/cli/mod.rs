@@ -17,17 +17,25 @@ pub mod rehearse;
 pub mod run;
 pub mod sweep;
 
+/// The whole `cpt-arena` command line: one subcommand and its flags. Parse it with
+/// [`Parser::parse`] and hand it to [`run()`].
+// The help text is the explicit `about` below; `long_about = None` keeps this doc comment (and
+// the one on `Command`) out of `--help`.
 #[derive(Debug, Parser)]
 #[command(
     name = "cpt-arena",
     version,
-    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller"
+    about = "Chemical plume tracing arena: a Mecanum robot, a synthetic plume and a GP controller",
+    long_about = None
 )]
 pub struct Cli {
+    /// The subcommand to run.
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// The subcommands of `cpt-arena`, one variant per subcommand; each variant holds that
+/// subcommand's flags and its doc comment is the subcommand's one-line help.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Drive the robot open loop and compare commanded with achieved motion.

@@ -15,13 +15,14 @@ use crate::plume::{FieldGrid, mean_concentration_ppm};
 use crate::report::svg::{PathView, RateBar, rate_bars_svg, side_by_side, trajectory_svg};
 use crate::util::write_atomic;
 
-use super::batch::{check_trials, check_work, default_jobs, interrupt_flag};
+use super::batch::{check_trials, check_work, interrupt_flag, interrupted_batch, jobs};
 use super::drive::{DEFAULT_ROBOT, model_for};
 
 /// The paper's real-robot results [paper 6.2, figure 15a]: (controller, successes, trials).
 pub const PAPER_ROBOT: [(ControllerKind, u64, u64); 2] =
     [(ControllerKind::Gp, 12, 20), (ControllerKind::Pmoth, 8, 20)];
 
+/// Flags of `cpt-arena rehearse`.
 #[derive(Debug, Args)]
 pub struct RehearseArgs {
     /// Arena file (TOML).
@@ -56,9 +57,21 @@ const CONTROLLERS: [ControllerKind; 3] = [
     ControllerKind::Casting,
 ];
 
+/// Runs `cpt-arena rehearse`: loads the arena and robot for GP (with `--model` or the shipped
+/// model), P-Moth and Casting, checks the cost and that `--out` can take the rows, then runs one
+/// batch of `--trials` per controller in `--out/gp`, `--out/pmoth` and `--out/casting` on the
+/// same seeds (always resuming, so finished batches are reused).
+///
+/// Prints to standard output each controller's success rate and 95 % Wilson interval beside the
+/// paper's real-robot result, its sinuosity and median time to source, and McNemar's exact
+/// one-sided test of GP against P-Moth; writes `--out/rehearsal.svg` (the success bars beside
+/// trial 0 of each controller over the mean plume). Returns exit code 0, or 130 when Ctrl-C
+/// stopped it (the finished trials are kept and the same command continues); `--jobs` outside
+/// 1 to 1024, unreadable inputs, refused work, a failed batch and an unwritable figure are
+/// errors.
 pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     check_trials(args.trials)?;
-    let jobs = args.jobs.unwrap_or_else(default_jobs);
+    let jobs = jobs(args.jobs)?;
     let stop = interrupt_flag();
     let mut setups = Vec::new();
     for kind in CONTROLLERS {
@@ -87,8 +100,14 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             resume: true,
             progress: true,
         };
-        let summary = run_batch(setup, &experiment, &dir, &options, &stop)
-            .with_context(|| format!("the {} batch in {}", kind.as_str(), dir.display()))?;
+        let what = format!("the {} batch in {}", kind.as_str(), dir.display());
+        let summary = match run_batch(setup, &experiment, &dir, &options, &stop) {
+            Ok(summary) => summary,
+            Err(e) => match interrupted_batch(&e, &what) {
+                Some(code) => return Ok(code),
+                None => return Err(anyhow::Error::new(e).context(what)),
+            },
+        };
         results.push((*kind, summary));
     }
 

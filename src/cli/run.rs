@@ -14,8 +14,11 @@ use crate::util::write_atomic;
 
 use super::drive::ExperimentArgs;
 
+/// Flags of `cpt-arena run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
+    /// The experiment's files and controller (`--arena`, `--controller`, `--model`, `--robot`,
+    /// `--scale`).
     #[command(flatten)]
     pub experiment: ExperimentArgs,
     /// Master seed; the trial's seeds derive from (seed, trial 0), like trial 0 of a batch.
@@ -37,6 +40,16 @@ struct TrialFile<'a> {
     record: &'a TrialRecord,
 }
 
+/// Runs `cpt-arena run`: loads the experiment, checks that `--out` can take the files, runs
+/// trial 0 of master seed `--seed` (from the arena's first start pose, as trial 0 of a batch)
+/// with its trajectory, and writes into `--out`:
+/// - `trial.json`: program and version, the inputs with their SHA-256, the master seed and the
+///   trial record (index, start pose index, seeds, outcome, metrics);
+/// - `trajectory.csv` (`t_s,x_m,y_m,heading_rad,volts,state`): one row per sensor sample;
+/// - `trajectory.svg`: [`trajectory_figure`].
+///
+/// Prints a one-line result to standard error. Returns exit code 0 whatever the trial's outcome;
+/// unreadable inputs, a trial that cannot start and unwritable files are errors.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let setup = args.experiment.setup()?;
     // Before the trial: the directory takes files (trajectory CSV + SVG: a few MiB at most).

@@ -9,13 +9,14 @@ use clap::Args;
 
 use crate::experiment::ControllerKind;
 use crate::experiment::batch::{BatchOptions, ROW_BYTES_ESTIMATE};
-use crate::experiment::sweep::{Param, SweepPoint, SweepSpec, run_sweep};
+use crate::experiment::sweep::{Param, SweepError, SweepPoint, SweepSpec, run_sweep};
 use crate::report::svg::{RateSeries, rate_chart_svg};
 use crate::util::write_atomic;
 
-use super::batch::{check_trials, check_work, default_jobs, interrupt_flag};
+use super::batch::{check_trials, check_work, interrupt_flag, interrupted_batch, jobs};
 use super::drive::{DEFAULT_ROBOT, model_for};
 
+/// Flags of `cpt-arena sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// Arena file (TOML).
@@ -57,6 +58,17 @@ fn point_label(p: &SweepPoint, key: Option<&str>) -> String {
     }
 }
 
+/// Runs `cpt-arena sweep`: one batch of `--trials` per point, the points being every
+/// `--scale` (or the robot file's scale) times every value of `--param`, all on master seed
+/// `--seed`, in `--out/points/pNNN` ([`run_sweep`]; finished points are reused).
+///
+/// Writes `--out/sweep.csv` (one row per point: scale, parameter and value, trials, successes,
+/// rate, 95 % Wilson interval, median time to source in s) and `--out/sweep.svg` (the rate
+/// against the scale, one line per parameter value; against the parameter when it is numeric
+/// and at most one scale is swept), and prints the table and the best point to standard output.
+/// Returns exit code 0, or 130 when Ctrl-C stopped it (the finished trials are kept and the
+/// same command continues the sweep); a scale that is not a positive number, `--jobs` outside
+/// 1 to 1024, unreadable inputs, refused work and a failed batch are errors.
 pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     check_trials(args.trials)?;
     for &s in &args.scale {
@@ -64,7 +76,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
             bail!("--scale: every scale must be a positive number, got {s}");
         }
     }
-    let jobs = args.jobs.unwrap_or_else(default_jobs);
+    let jobs = jobs(args.jobs)?;
     let scales: Vec<Option<f64>> = if args.scale.is_empty() {
         vec![None]
     } else {
@@ -93,7 +105,17 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     let base = crate::arena::Arena::load(&args.arena)?;
     check_work(&base, rows, jobs, &format!("{rows} trials"))?;
     crate::util::probe_output_dir(&args.out, rows.saturating_mul(ROW_BYTES_ESTIMATE))?;
-    let points = run_sweep(&spec, &args.out, &options, &interrupt_flag())?;
+    let points = match run_sweep(&spec, &args.out, &options, &interrupt_flag()) {
+        Ok(points) => points,
+        Err(SweepError::Batch(e)) => {
+            let what = format!("the sweep in {}", args.out.display());
+            match interrupted_batch(&e, &what) {
+                Some(code) => return Ok(code),
+                None => return Err(e.into()),
+            }
+        }
+        Err(e) => return Err(e.into()),
+    };
 
     let mut csv = String::from(
         "point,scale,param,value,n,successes,rate,ci_low,ci_high,time_to_source_median_s\n",

@@ -36,13 +36,21 @@ pub const BASE_COLUMNS: [&str; 5] = ["frame", "t_s", "x_m", "y_m", "heading_rad"
 /// One trial's frames, column by column (SI units: s, m, rad, V).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Recording {
+    /// Camera frame number of each frame (strictly increasing in a file that was read).
     pub frame: Vec<u64>,
+    /// Time of each frame since the start of the trial, s (strictly increasing in a file that
+    /// was read).
     pub t_s: Vec<f64>,
+    /// x of the moth's body centre in the arena's world frame, m.
     pub x_m: Vec<f64>,
+    /// y of the moth's body centre in the arena's world frame, m.
     pub y_m: Vec<f64>,
+    /// Heading of the moth, rad, counter-clockwise from +x (informative: the pipeline does not
+    /// use it).
     pub heading_rad: Vec<f64>,
     /// Frames x sensors, row-major, volts.
     pub volts: Vec<f64>,
+    /// Sensors per frame: the length of each row of `volts`.
     pub n_sensors: usize,
 }
 
@@ -66,6 +74,7 @@ impl Recording {
         self.t_s.len()
     }
 
+    /// True when the recording has no frames.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
     }

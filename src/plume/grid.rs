@@ -8,8 +8,12 @@ use crate::arena::{Arena, Field};
 /// Cell centres over the field, row-major from the bottom row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldGrid {
+    /// Number of columns (cells along x), at least 1.
     pub nx: usize,
+    /// Number of rows (cells along y), at least 1.
     pub ny: usize,
+    /// The `nx * ny` cell centres (x, y) in the arena's world frame, m: column `i` of row `j`
+    /// is `points[j * nx + i]`.
     pub points: Vec<(f64, f64)>,
 }
 

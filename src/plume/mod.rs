@@ -41,6 +41,7 @@ const CUTOFF_RADII: f64 = 5.0;
 /// Counters of what the plume has done since it was built.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct PlumeCounts {
+    /// Released at the source.
     pub released: u64,
     /// Left the field (downwind, or through an open edge).
     pub left: u64,
@@ -51,7 +52,9 @@ pub struct PlumeCounts {
 /// Read-only view of the live filaments (structure of arrays; same index = same filament).
 #[derive(Debug, Clone, Copy)]
 pub struct Filaments<'a> {
+    /// x of each filament's centre in the arena's world frame, m.
     pub x_m: &'a [f64],
+    /// y of each filament's centre in the arena's world frame, m.
     pub y_m: &'a [f64],
     /// Squared radius, m^2.
     pub r2_m2: &'a [f64],
@@ -147,18 +150,22 @@ impl Plume {
         self.time_s
     }
 
+    /// The wind that carries the filaments (its meander advances with [`Plume::step`]).
     pub fn wind(&self) -> &WindField {
         &self.wind
     }
 
+    /// Filaments released and removed since the plume was built.
     pub fn counts(&self) -> PlumeCounts {
         self.counts
     }
 
+    /// Number of filaments alive now (released and not yet removed).
     pub fn live_filaments(&self) -> usize {
         self.x.len()
     }
 
+    /// A view of the live filaments' centres and squared radii, without copying them.
     pub fn filaments(&self) -> Filaments<'_> {
         Filaments {
             x_m: &self.x,

@@ -35,6 +35,8 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// The outcome's name as it is serialised: `success`, `left_field`, `timeout` or
+    /// `numerical_error`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Outcome::Success => "success",
@@ -68,9 +70,13 @@ pub struct TrialOptions {
 /// One row of a trajectory, at the sensor's sample times.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrajectoryRow {
+    /// Simulated time of the sample, s.
     pub t_s: f64,
+    /// x of the robot's centre in the arena's world frame, m.
     pub x_m: f64,
+    /// y of the robot's centre in the arena's world frame, m.
     pub y_m: f64,
+    /// Heading of the robot, rad, counter-clockwise from +x.
     pub heading_rad: f64,
     /// The sensor sample taken at this time.
     pub volts: f64,
@@ -81,14 +87,19 @@ pub struct TrajectoryRow {
 /// Where a numerical error appeared.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NumericalError {
+    /// The physics step at which the non-finite value was found.
     pub step: u64,
+    /// Simulated time of that step, s.
     pub t_s: f64,
+    /// Where it was found: `plume` (the concentration at the sensor), `sensor`, `controller`
+    /// (its velocity command) or `world` (the robot's state after a physics step).
     pub module: &'static str,
 }
 
 /// The outcome and metrics of one trial.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrialResult {
+    /// How the trial ended.
     pub outcome: Outcome,
     /// Time of success, s (None unless the outcome is a success).
     pub time_to_source_s: Option<f64>,
@@ -96,13 +107,20 @@ pub struct TrialResult {
     pub end_time_s: f64,
     /// Length of the robot centre's path, m.
     pub path_length_m: f64,
-    /// Path length / start-to-source distance (1 for a straight path) [paper eq. 5.1].
+    /// Path length / start-to-source distance (1 for a straight path) [paper eq. 5.1]; NaN when
+    /// the start is at the source.
     pub sinuosity: f64,
     /// Distance from the robot centre to the source at the end, m.
     pub final_distance_m: f64,
+    /// The start pose, in the arena's world frame.
     pub start: Pose2,
+    /// The robot's pose when the trial ended, in the arena's world frame.
     pub end: Pose2,
+    /// Where a state became NaN or infinite (Some exactly when the outcome is
+    /// [`Outcome::NumericalError`]).
     pub numerical_error: Option<NumericalError>,
+    /// One row per sensor sample when [`TrialOptions::record_trajectory`] is set, else empty.
+    /// Not serialised.
     #[serde(skip)]
     pub trajectory: Vec<TrajectoryRow>,
 }
@@ -111,22 +129,34 @@ pub struct TrialResult {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TrialError {
+    /// [`TrialOptions::start_index`] is not one of the arena's start poses.
     #[error("{arena}: start index {index} does not exist (the arena has {count} start poses)")]
     NoSuchStart {
+        /// The arena, as [`Arena::display_origin`] names it.
         arena: String,
+        /// The start index asked for.
         index: usize,
+        /// How many start poses the arena has.
         count: usize,
     },
+    /// [`TrialOptions::displacement_scale`] is not a finite positive number; holds it.
     #[error("the displacement scale must be a positive number, got {0}")]
     BadScale(f64),
+    /// The robot's sensor sample period differs from the arena's sensor step (by more than
+    /// 1 ns).
     #[error(
         "{robot}: `sensor.sample_period_s` = {robot_s} s differs from the arena's steps.sensor_s = {arena_s} s; the trial samples on the arena's clock, so make them equal"
     )]
     SensorClock {
+        /// The robot's parameter (TOML) file.
         robot: String,
+        /// The robot's `sensor.sample_period_s`, s.
         robot_s: f64,
+        /// The arena's `steps.sensor_s`, s.
         arena_s: f64,
     },
+    /// The world could not be built: the robot overlaps a wall or an obstacle at the start
+    /// pose, or its footprint is not a valid convex shape.
     #[error(transparent)]
     World(#[from] WorldError),
 }

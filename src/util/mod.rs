@@ -7,7 +7,9 @@ use sha2::{Digest, Sha256};
 /// An input file and the SHA-256 of its bytes, as recorded beside every result.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct InputFile {
+    /// The path as it was given (not canonicalised).
     pub path: String,
+    /// SHA-256 of the file's bytes, 64 lower-case hex digits.
     pub sha256: String,
 }
 
@@ -110,7 +112,10 @@ pub fn probe_output_dir(dir: &Path, expected_bytes: u64) -> Result<(), OutputDir
 #[derive(Debug, thiserror::Error)]
 #[error("output directory {}: {problem}; nothing was run", dir.display())]
 pub struct OutputDirError {
+    /// The directory that was probed.
     pub dir: std::path::PathBuf,
+    /// What is wrong, with the operating system's error where there is one (e.g. `cannot
+    /// create it: Permission denied (os error 13)`).
     pub problem: String,
 }
 

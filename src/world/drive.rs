@@ -174,8 +174,9 @@ pub struct PwmRow {
 pub struct Calibration {
     /// The robot's URDF path.
     pub robot: String,
-    /// Smallest PWM count that moves the robot.
-    pub deadband_pwm: i32,
+    /// Smallest PWM count that moves the robot forward (above 1 mm/s); `None` when not even
+    /// `pwm_max` moves it (no traction, for instance `mu = 0`).
+    pub deadband_pwm: Option<i32>,
     /// Steady forward speed at full PWM (the sweep's last row), m/s.
     pub max_forward_speed_mps: f64,
     /// The PWM sweep, from 0 up to `pwm_max` in about 51 steps.
@@ -220,19 +221,22 @@ fn steady_run(
     ([(p1.x_m - p0.x_m) / t, (p1.y_m - p0.y_m) / t], slip)
 }
 
+/// A forward speed above which the calibration counts the robot as moving, m/s.
+const MOVING_MPS: f64 = 1e-3;
+
 /// Measures the robot the way a user calibrates a real one: a PWM sweep (dead band, speed per
 /// PWM) and commanded against achieved speed forward, sideways and diagonally.
 pub fn calibrate(robot: &Robot) -> Calibration {
     let mut pwm_sweep = Vec::new();
-    let mut deadband_pwm = robot.params.motor.pwm_max;
+    let mut deadband_pwm: Option<i32> = None;
     let pwm_max = robot.params.motor.pwm_max;
     let step = (pwm_max / 51).max(1);
     let mut pwm = 0;
     while pwm <= pwm_max {
         let (v, _) = steady_run(robot, None, [pwm; 4], 0.6, 0.4);
         let speed = v[0];
-        if speed > 1e-3 && pwm < deadband_pwm {
-            deadband_pwm = pwm;
+        if speed > MOVING_MPS && deadband_pwm.is_none() {
+            deadband_pwm = Some(pwm);
         }
         let r = robot.geometry.wheels[0].radius_m;
         pwm_sweep.push(PwmRow {
@@ -246,14 +250,15 @@ pub fn calibrate(robot: &Robot) -> Calibration {
         pwm = (pwm + step).min(pwm_max);
     }
     // Refine the dead band to the exact count.
-    if let Some(k) = pwm_sweep.iter().position(|r| r.pwm == deadband_pwm)
+    if let Some(found) = deadband_pwm
+        && let Some(k) = pwm_sweep.iter().position(|r| r.pwm == found)
         && k > 0
     {
         let lo = pwm_sweep[k - 1].pwm;
-        for p in lo + 1..=deadband_pwm {
+        for p in lo + 1..=found {
             let (v, _) = steady_run(robot, None, [p; 4], 0.6, 0.4);
-            if v[0] > 1e-3 {
-                deadband_pwm = p;
+            if v[0] > MOVING_MPS {
+                deadband_pwm = Some(p);
                 break;
             }
         }

@@ -225,3 +225,17 @@ fn drive_is_deterministic() {
         serde_json::to_string(&two).unwrap()
     );
 }
+
+#[test]
+fn calibration_of_a_robot_that_cannot_move_has_no_dead_band() {
+    // Next to no traction: even full PWM leaves the chassis (almost) still, and the
+    // calibration must say so instead of reporting pwm_max as the dead band.
+    let mut r = robot();
+    r.params.wheels.mu_traction = 1e-6;
+    r.params.wheels.rolling_resistance = 1e-6;
+    let cal = calibrate(&r);
+    assert_eq!(cal.deadband_pwm, None);
+    assert!(cal.max_forward_speed_mps.abs() < 1e-3, "{cal:?}");
+    let json = serde_json::to_value(&cal).unwrap();
+    assert!(json["deadband_pwm"].is_null());
+}
