@@ -172,6 +172,86 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
     assert_eq!(lines(&out.join("trials.jsonl")), 150);
 }
 
+/// A sweep of two points, slow enough to be interrupted in its first point.
+fn slow_sweep(out: &Path) -> Command {
+    let mut c = bin();
+    c.args([
+        "sweep",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "casting",
+        "--trials",
+        "80",
+        "--scale",
+        "10,20",
+        "--jobs",
+        "2",
+        "--seed",
+        "9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    c
+}
+
+#[test]
+fn ctrl_c_stops_a_sweep_cleanly_and_the_same_command_finishes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    let child = slow_sweep(&out)
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = out.join("points/p000/trials.jsonl");
+    let t0 = Instant::now();
+    while lines(&rows) < 5 && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("run the same command again"), "{err}");
+    assert!(
+        !out.join("sweep.csv").exists(),
+        "an interrupted sweep wrote its table"
+    );
+    let kept = lines(&rows);
+    assert!((5..80).contains(&kept), "{kept} rows in the first point");
+    assert!(std::fs::read_to_string(&rows).unwrap().ends_with('\n'));
+    // The same command keeps the finished trials and completes both points.
+    let o = slow_sweep(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(lines(&rows), 80);
+    assert_eq!(lines(&out.join("points/p001/trials.jsonl")), 80);
+    assert_eq!(lines(&out.join("sweep.csv")), 3);
+}
+
+#[test]
+fn sweep_and_rehearse_check_jobs_like_batch() {
+    let tmp = tempfile::tempdir().unwrap();
+    for cmd in [
+        vec!["sweep", "--controller", "casting", "--trials", "2"],
+        vec!["rehearse", "--trials", "2"],
+    ] {
+        let out = tmp.path().join(cmd[0]);
+        let o = bin()
+            .args(&cmd)
+            .args(["--arena", "arenas/robot-open.toml", "--jobs", "0"])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_refused(&o, "--jobs must be between 1 and 1024");
+        assert!(!out.exists(), "{}: refused work touched --out", cmd[0]);
+    }
+}
+
 fn assert_refused(o: &Output, needle: &str) {
     let err = stderr(o);
     assert_eq!(o.status.code(), Some(2), "{err}");

@@ -448,6 +448,23 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read(&out).unwrap() == std::fs::read(a.path().join("training.csv")).unwrap());
+    // and it lists every recording it read, so a stray CSV in the directory is seen
+    let listing = String::from_utf8_lossy(&o.stdout);
+    let csvs: Vec<String> = std::fs::read_dir(a.path().join("recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".csv"))
+        .collect();
+    assert!(
+        listing.contains(&format!("{} recordings read from", csvs.len())),
+        "{listing}"
+    );
+    for name in &csvs {
+        assert!(
+            listing.contains(name.as_str()),
+            "{name} not listed: {listing}"
+        );
+    }
     // and the model trained from it is the same twice
     let (m1, m2) = (a.path().join("m1.json"), a.path().join("m2.json"));
     for m in [&m1, &m2] {

@@ -42,7 +42,7 @@ pub struct BatchArgs {
 }
 
 /// A stop flag raised by Ctrl-C (installed once per process).
-pub fn interrupt_flag() -> Arc<AtomicBool> {
+pub(crate) fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
@@ -63,7 +63,7 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 
 /// The worker threads used when `--jobs` is not given: the parallelism the process may use
 /// ([`std::thread::available_parallelism`]), or 1 when that cannot be determined.
-pub fn default_jobs() -> usize {
+pub(crate) fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
@@ -72,7 +72,7 @@ pub const MAX_JOBS: usize = 1024;
 
 /// The `--jobs` of `batch`, `sweep` and `rehearse`: the value given, which must be between 1
 /// and [`MAX_JOBS`], or [`default_jobs`].
-pub fn jobs(given: Option<usize>) -> anyhow::Result<usize> {
+pub(crate) fn jobs(given: Option<usize>) -> anyhow::Result<usize> {
     let jobs = given.unwrap_or_else(default_jobs);
     if jobs == 0 || jobs > MAX_JOBS {
         bail!("--jobs must be between 1 and {MAX_JOBS}, got {jobs}");
@@ -87,7 +87,7 @@ pub const EXIT_INTERRUPTED: u8 = 130;
 /// For `sweep` and `rehearse`, which always resume: when `e` is an interruption, prints how far
 /// the batch (`what`, e.g. "the gp batch in rehearsal/gp") got and that the same command
 /// continues it, and gives [`EXIT_INTERRUPTED`]; `None` for any other error.
-pub fn interrupted_batch(e: &BatchError, what: &str) -> Option<ExitCode> {
+pub(crate) fn interrupted_batch(e: &BatchError, what: &str) -> Option<ExitCode> {
     let BatchError::Interrupted { done, total } = e else {
         return None;
     };
@@ -99,7 +99,7 @@ pub fn interrupted_batch(e: &BatchError, what: &str) -> Option<ExitCode> {
 
 /// Checks a `--trials` count before any work: an error when it is 0 or more than
 /// [`MAX_TRIALS`] (the message gives the CPU-hours so many trials would take).
-pub fn check_trials(trials: u64) -> anyhow::Result<()> {
+pub(crate) fn check_trials(trials: u64) -> anyhow::Result<()> {
     if trials == 0 {
         bail!("--trials must be at least 1");
     }
@@ -113,7 +113,7 @@ pub fn check_trials(trials: u64) -> anyhow::Result<()> {
 }
 
 /// Refuses absurd work and warns about long work, with the estimated cost, before it starts.
-pub fn check_work(
+pub(crate) fn check_work(
     arena: &crate::arena::Arena,
     trials: u64,
     jobs: usize,
@@ -131,7 +131,7 @@ pub fn check_work(
 /// trials counted, the success rate with its 95 % Wilson interval, the median time to source
 /// with its quartiles (s, over successes) and the sinuosity's mean +- standard deviation; `-`
 /// where there is no value (no success, or no trial with a sinuosity).
-pub fn print_summary(label: &str, s: &Summary) {
+pub(crate) fn print_summary(label: &str, s: &Summary) {
     let t = s.time_to_source_s.as_ref().map_or("-".to_string(), |q| {
         format!("{:.1} s [{:.1}, {:.1}]", q.median, q.q1, q.q3)
     });

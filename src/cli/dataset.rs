@@ -87,7 +87,8 @@ pub struct TrainArgs {
 /// `synth` checks the cost of `--moths` x `--trials-per-moth` trials and that `--out` can take
 /// about 1 MiB per trial, flies the synthetic moths in the wind tunnel ([`dataset::synth`]) and
 /// writes `recordings/*.csv` (+ `.json`), `training.csv` and `summary.json` into `--out`.
-/// `build` reads every recording CSV of `--recordings` and writes the training CSV `--out`
+/// `build` reads every recording CSV of `--recordings`, lists them (frames, duration, success,
+/// whether selected, rows given) and writes the training CSV `--out`
 /// ([`dataset::build_training`]). Both print to standard output the moths' success rate (95 %
 /// Wilson interval), their mean speed in mm/s and the training rows kept out of the rows of the
 /// selected trials. An unreadable arena (or one without a `[sensor_array]`), refused work, an
@@ -154,6 +155,24 @@ fn build(a: BuildArgs) -> anyhow::Result<ExitCode> {
     let b = dataset::build_training(&arena, &recs, &opts)?;
     crate::util::write_atomic(&a.out, dataset::rows::training_csv(&b.rows).as_bytes())
         .with_context(|| format!("writing {}", a.out.display()))?;
+    // Every recording read, so that a stray or stale CSV in the directory is seen.
+    println!(
+        "{} recordings read from {}:",
+        b.trials.len(),
+        a.recordings.display()
+    );
+    println!("  recording                        frames  duration s  success  selected  rows");
+    for t in &b.trials {
+        println!(
+            "  {:<31}  {:>6}  {:>10.1}  {:<7}  {:<8}  {:>4}",
+            t.recording,
+            t.frames,
+            t.duration_s,
+            if t.success { "yes" } else { "no" },
+            if t.selected { "yes" } else { "no" },
+            t.rows
+        );
+    }
     print_rate(&b.success, b.mean_speed_mps);
     println!(
         "rows = {} of {} from {} selected trials -> {}",

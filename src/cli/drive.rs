@@ -49,7 +49,7 @@ impl ExperimentArgs {
 }
 
 /// The model file a controller uses: the given one, or the shipped one for gp.
-pub fn model_for(
+pub(crate) fn model_for(
     controller: crate::experiment::ControllerKind,
     model: Option<&std::path::Path>,
 ) -> Option<PathBuf> {

@@ -120,7 +120,7 @@ pub struct OutputDirError {
 }
 
 /// `1.5 MiB`, `320 B`: sizes for messages.
-pub fn human_bytes(bytes: u64) -> String {
+pub(crate) fn human_bytes(bytes: u64) -> String {
     const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
     let mut v = bytes as f64;
     let mut u = 0;
