@@ -165,39 +165,50 @@ fn an_absurd_finite_command_is_either_finite_or_reported() {
     }
 }
 
-/// The other modules' checks, reached by a library user who edits validated data in code
-/// (files cannot get there: their loaders refuse non-finite numbers).
-fn bypassed(
-    edit: impl FnOnce(&mut cpt_arena::arena::Arena, &mut cpt_arena::robot::Robot),
-) -> cpt_arena::trial::TrialResult {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut arena = cpt_arena::arena::Arena::load(root.join("arenas/robot-open.toml")).unwrap();
-    let mut robot = cpt_arena::robot::Robot::load(root.join("robots/mecanum.toml")).unwrap();
-    edit(&mut arena, &mut robot);
-    let mut controller = cpt_arena::controller::PMoth::default();
-    let options = cpt_arena::trial::TrialOptions {
+#[test]
+fn a_nan_set_in_code_is_refused_with_its_field_named_before_the_trial_runs() {
+    use cpt_arena::trial::{TrialError, TrialOptions, TrialSeeds, run_trial};
+    let base = setup(false, BodyVelocity::new(0.0, 0.0, 0.0));
+    let options = TrialOptions {
         start_index: 0,
-        displacement_scale: robot.params.displacement_scale,
+        displacement_scale: 20.0,
         record_trajectory: false,
     };
-    let seeds = cpt_arena::trial::TrialSeeds {
+    let seeds = TrialSeeds {
         environment: 1,
         controller: 2,
     };
-    cpt_arena::trial::run_trial(&arena, &robot, &mut controller, seeds, &options).unwrap()
-}
-
-#[test]
-fn a_nan_plume_and_a_nan_sensor_are_each_named() {
-    let plume = bypassed(|a, _| a.plume.amount_ppm_m3 = f64::NAN);
-    assert_eq!(plume.outcome, Outcome::NumericalError);
-    assert_eq!(plume.numerical_error.unwrap().module, "plume");
-
-    let sensor = bypassed(|_, r| r.params.sensor.vcc_v = f64::NAN);
-    assert_eq!(sensor.outcome, Outcome::NumericalError);
-    assert_eq!(sensor.numerical_error.unwrap().module, "sensor");
-
-    // A NaN in the robot's geometry (wheel radius, mass, inertia) does not reach the pose:
-    // the drive's min/max saturations absorb it and the trial times out. Files cannot get
-    // there (the URDF loader refuses non-finite numbers); noted in issue 8's report.
+    let mut controller = base.make_controller();
+    // Geometry, parameters and arena each set to NaN in code.
+    let mut mass = base.robot.clone();
+    mass.geometry.mass_kg = f64::NAN;
+    let mut wheel = base.robot.clone();
+    wheel.geometry.wheels[2].radius_m = f64::NAN;
+    let mut tau = base.robot.clone();
+    tau.params.motor.tau_s = f64::NAN;
+    for (robot, field) in [
+        (&mass, "mass_kg"),
+        (&wheel, "wheel radius"),
+        (&tau, "motor.tau_s"),
+    ] {
+        let e = run_trial(&base.arena, robot, controller.as_mut(), seeds, &options).unwrap_err();
+        assert!(matches!(e, TrialError::Robot(_)), "{e:?}");
+        assert!(e.to_string().contains(field), "`{field}` not in: {e}");
+    }
+    let mut arena = base.arena.clone();
+    arena.wind.speed_mps = f64::NAN;
+    let e = run_trial(&arena, &base.robot, controller.as_mut(), seeds, &options).unwrap_err();
+    assert!(matches!(e, TrialError::Arena(_)), "{e:?}");
+    assert!(e.to_string().contains("speed_mps"), "{e}");
+    // The untouched inputs still run.
+    assert!(
+        run_trial(
+            &base.arena,
+            &base.robot,
+            controller.as_mut(),
+            seeds,
+            &options
+        )
+        .is_ok()
+    );
 }

@@ -199,7 +199,7 @@ pub struct Arena {
     /// Static obstacles (`[[obstacle]]` tables); none by default.
     #[serde(default, rename = "obstacle")]
     pub obstacles: Vec<Obstacle>,
-    /// A trial succeeds when the agent (the robot's sensor) comes within this distance of the source.
+    /// A trial succeeds when the agent (the robot's centre, or the moth) comes within this distance of the source.
     pub success_radius_m: f64,
     /// A trial fails when this time runs out.
     pub time_limit_s: f64,

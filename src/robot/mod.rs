@@ -82,12 +82,22 @@ impl Robot {
     ) -> Result<Robot, RobotError> {
         params.validate(params_path)?;
         let geometry = urdf::geometry_from_urdf(urdf_text, urdf_path, &params, params_path)?;
+        geometry.validate(urdf_path)?;
         Ok(Robot {
             geometry,
             params,
             urdf_path: urdf_path.to_path_buf(),
             params_path: params_path.to_path_buf(),
         })
+    }
+
+    /// Checks a robot that may have been changed in code since it was loaded: its parameters
+    /// ([`RobotParams::validate`]) and its geometry ([`RobotGeometry::validate`]). Every trial
+    /// runs this first, so a NaN set in code is refused with the field named instead of being
+    /// simulated.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        self.params.validate(&self.params_path)?;
+        self.geometry.validate(&self.urdf_path)
     }
 
     /// The drive model of this robot.

@@ -45,6 +45,58 @@ pub struct RobotGeometry {
     pub notes: Vec<String>,
 }
 
+impl RobotGeometry {
+    /// Checks the numbers a simulation relies on: positive finite mass, inertia and wheel radii,
+    /// finite centre of mass, wheel and sensor positions, and a footprint of at least three
+    /// finite points. The loader only builds geometry that passes; this catches geometry set in
+    /// code. `urdf` names the file in the error.
+    pub fn validate(&self, urdf: &Path) -> Result<(), RobotError> {
+        let bad = |element: String, problem: String| RobotError::UrdfInvalid {
+            path: urdf.to_path_buf(),
+            element,
+            problem,
+        };
+        let positive = |element: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(
+                    element.to_string(),
+                    format!("must be a positive number, got {v}"),
+                ))
+            }
+        };
+        let finite = |element: String, p: [f64; 2]| {
+            if p.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(bad(element, format!("must be finite, got {p:?}")))
+            }
+        };
+        positive("robot mass_kg", self.mass_kg)?;
+        positive("robot inertia_kgm2", self.inertia_kgm2)?;
+        finite("robot centre of mass".into(), self.com_m)?;
+        finite("sensor link position".into(), self.sensor_m)?;
+        for w in &self.wheels {
+            positive(&format!("joint `{}` wheel radius", w.joint), w.radius_m)?;
+            finite(
+                format!("joint `{}` wheel position", w.joint),
+                [w.x_m, w.y_m],
+            )?;
+        }
+        if self.footprint_m.len() < 3 {
+            return Err(bad(
+                "robot footprint".into(),
+                format!("needs at least 3 points, got {}", self.footprint_m.len()),
+            ));
+        }
+        for (k, p) in self.footprint_m.iter().enumerate() {
+            finite(format!("robot footprint point {k}"), *p)?;
+        }
+        Ok(())
+    }
+}
+
 fn pose_of(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;

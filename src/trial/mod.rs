@@ -159,6 +159,12 @@ pub enum TrialError {
     /// pose, or its footprint is not a valid convex shape.
     #[error(transparent)]
     World(#[from] WorldError),
+    /// The arena fails [`Arena::validate`] (for example a value set in code to NaN).
+    #[error(transparent)]
+    Arena(#[from] crate::arena::ArenaError),
+    /// The robot fails [`Robot::validate`] (for example a value set in code to NaN).
+    #[error(transparent)]
+    Robot(#[from] crate::robot::RobotError),
 }
 
 /// The environment's random streams for a seed: (plume, sensor noise).
@@ -177,8 +183,25 @@ pub fn controller_stream(seed: u64) -> ChaCha8Rng {
     rng
 }
 
-/// Runs one closed-loop trial. A pure function of its inputs and seeds.
+/// Runs one closed-loop trial. A pure function of its inputs and seeds. The arena and the robot
+/// are validated first (as their loaders validate files), so a value set in code to NaN is an
+/// error naming it, not a simulation.
 pub fn run_trial(
+    arena: &Arena,
+    robot: &Robot,
+    controller: &mut dyn Controller,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+) -> Result<TrialResult, TrialError> {
+    // Inputs changed in code since they were loaded are checked as the loaders check files.
+    arena.validate()?;
+    robot.validate()?;
+    run_validated(arena, robot, controller, seeds, options)
+}
+
+/// [`run_trial`] on inputs already validated. The per-step finiteness checks below stay as a
+/// second line: they name the module where a non-finite value first appears.
+fn run_validated(
     arena: &Arena,
     robot: &Robot,
     controller: &mut dyn Controller,

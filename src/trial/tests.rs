@@ -166,3 +166,32 @@ fn bad_scale_and_start_are_refused() {
         Err(TrialError::NoSuchStart { .. })
     ));
 }
+
+/// The per-step checks, reached past validation (as an internal bug would reach them).
+fn unchecked(edit: impl FnOnce(&mut Arena, &mut Robot)) -> TrialResult {
+    let mut arena = arena("robot-open");
+    let mut robot = robot();
+    edit(&mut arena, &mut robot);
+    let mut controller = PMoth::default();
+    let options = TrialOptions {
+        start_index: 0,
+        displacement_scale: robot.params.displacement_scale,
+        record_trajectory: false,
+    };
+    let seeds = TrialSeeds {
+        environment: 1,
+        controller: 2,
+    };
+    run_validated(&arena, &robot, &mut controller, seeds, &options).unwrap()
+}
+
+#[test]
+fn a_nan_plume_and_a_nan_sensor_are_each_named() {
+    let plume = unchecked(|a, _| a.plume.amount_ppm_m3 = f64::NAN);
+    assert_eq!(plume.outcome, Outcome::NumericalError);
+    assert_eq!(plume.numerical_error.unwrap().module, "plume");
+
+    let sensor = unchecked(|_, r| r.params.sensor.vcc_v = f64::NAN);
+    assert_eq!(sensor.outcome, Outcome::NumericalError);
+    assert_eq!(sensor.numerical_error.unwrap().module, "sensor");
+}
