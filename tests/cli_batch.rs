@@ -90,24 +90,19 @@ fn jobs_and_shards_give_the_same_rows() {
     assert!(stderr(&o).contains("2/4, 3/4"), "{}", stderr(&o));
 }
 
-fn slow_batch(out: &Path) -> Command {
+/// `command` (batch or sweep) of casting in robot-open, slow enough to be interrupted.
+fn slow(command: &str, trials: &str, extra: &[&str], out: &Path) -> Command {
     let mut c = bin();
-    c.args([
-        "batch",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "casting",
-        "--trials",
-        "150",
-        "--jobs",
-        "2",
-        "--seed",
-        "9",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    c.args([command, "--arena", "arenas/robot-open.toml"])
+        .args(["--controller", "casting", "--trials", trials])
+        .args(["--jobs", "2", "--seed", "9"])
+        .args(extra)
+        .args(["--out", out.to_str().unwrap()]);
     c
+}
+
+fn slow_batch(out: &Path) -> Command {
+    slow("batch", "150", &[], out)
 }
 
 fn lines(p: &Path) -> usize {
@@ -174,25 +169,7 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
 
 /// A sweep of two points, slow enough to be interrupted in its first point.
 fn slow_sweep(out: &Path) -> Command {
-    let mut c = bin();
-    c.args([
-        "sweep",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "casting",
-        "--trials",
-        "80",
-        "--scale",
-        "10,20",
-        "--jobs",
-        "2",
-        "--seed",
-        "9",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    c
+    slow("sweep", "80", &["--scale", "10,20"], out)
 }
 
 #[test]
