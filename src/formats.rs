@@ -73,6 +73,7 @@
 //! deadband_pwm = 30
 //! max_wheel_speed_rad_s = 15.0
 //! mismatch = 1.0                     # true motor speed / the table's
+//! wheel_spread = 0.03                # sd of each wheel's own speed factor, drawn per trial
 //! [calibration]                      # measured before the trials: PWM -> wheel speed
 //! pwm = [0, 30, 100, 255]
 //! wheel_speed_rad_s = [0.0, 0.0, 4.67, 15.0]
@@ -84,6 +85,7 @@
 //! let params = cpt_arena::robot::RobotParams::from_toml_str(text, path)?;
 //! params.validate(path)?;
 //! assert_eq!(params.calibration.pwm_for_speed(15.0), 255);
+//! assert_eq!(params.motor.wheel_spread, 0.03); // 0 (identical wheels) when left out
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
@@ -147,7 +149,8 @@
 //! Trial index, start index, seeds, outcome (`success`, `left_field`, `timeout`,
 //! `numerical_error`), time to source (s, null unless a success), end time (s), path length
 //! (m), sinuosity (path length / start-to-source distance), final distance (m), the SHA-256 of
-//! the inputs and the program version. See [`crate::experiment::batch::TrialRow`].
+//! the inputs and the program version; `wheel_factors` (FL, FR, RL, RR) only when the robot
+//! has a `motor.wheel_spread`. See [`crate::experiment::batch::TrialRow`].
 //!
 //! ```
 //! let line = r#"{"index":0,"start_index":0,"seeds":{"environment":17,"controller":18},"outcome":"success","time_to_source_s":16.64,"end_time_s":16.64,"path_length_m":1.34,"sinuosity":0.89,"final_distance_m":0.2496,"inputs":{"arena":"b799","robot_urdf":"a7b1","robot_toml":"32c8"},"version":"0.1.0"}"#;

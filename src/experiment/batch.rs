@@ -148,6 +148,10 @@ pub struct TrialRow {
     /// Where the trial went numerically wrong (`numerical_error` outcome only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub numerical_error: Option<NumericalErrorRow>,
+    /// The wheels' true-speed factors (FL, FR, RL, RR) drawn for this trial; absent when the
+    /// robot's `motor.wheel_spread` is 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_factors: Option<[f64; 4]>,
     /// Hashes of the inputs, so that a row carries its own provenance.
     pub inputs: RowInputs,
     /// The program version that ran the trial.
@@ -567,6 +571,7 @@ pub fn run_batch(
                                         sinuosity: r.sinuosity.is_finite().then_some(r.sinuosity),
                                         final_distance_m: r.final_distance_m,
                                         numerical_error: r.numerical_error.as_ref().map(Into::into),
+                                        wheel_factors: r.wheel_factors,
                                         inputs: row_inputs.clone(),
                                         version: env!("CARGO_PKG_VERSION").into(),
                                     }

@@ -19,6 +19,9 @@ pub use params::{CalibrationTable, MotorParams, RobotParams, WheelParams};
 pub use urdf::{RobotGeometry, WheelGeometry};
 pub use wheels::{BodyVelocity, ContactReport, MecanumDrive};
 
+/// The largest `motor.wheel_spread` accepted (a standard deviation of wheel speed factors).
+pub const MAX_WHEEL_SPREAD: f64 = 0.5;
+
 /// A loaded, validated robot.
 #[derive(Debug, Clone)]
 pub struct Robot {
@@ -192,6 +195,15 @@ impl RobotParams {
         positive("motor.tau_s", m.tau_s)?;
         positive("motor.max_wheel_speed_rad_s", m.max_wheel_speed_rad_s)?;
         positive("motor.mismatch", m.mismatch)?;
+        if !(m.wheel_spread.is_finite() && (0.0..=MAX_WHEEL_SPREAD).contains(&m.wheel_spread)) {
+            return Err(bad(
+                "motor.wheel_spread",
+                format!(
+                    "must be between 0 and {MAX_WHEEL_SPREAD} (a standard deviation around 1), got {}",
+                    m.wheel_spread
+                ),
+            ));
+        }
         if m.pwm_max <= 0 || m.pwm_max > 65_535 {
             return Err(bad(
                 "motor.pwm_max",

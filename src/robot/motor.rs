@@ -26,10 +26,11 @@ pub struct Motor {
 }
 
 impl Motor {
-    /// Advances the lag by `alpha` (precomputed as 1 - exp(-dt / tau)) toward the PWM's speed.
+    /// Advances the lag by `alpha` (precomputed as 1 - exp(-dt / tau)) toward the PWM's speed
+    /// times this wheel's own `factor` (1 for a nominal wheel; see `motor.wheel_spread`).
     #[inline]
-    pub fn step(&mut self, params: &MotorParams, pwm: i32, alpha: f64) {
-        let target = steady_speed_rad_s(params, pwm);
+    pub fn step(&mut self, params: &MotorParams, pwm: i32, alpha: f64, factor: f64) {
+        let target = steady_speed_rad_s(params, pwm) * factor;
         self.speed_rad_s += alpha * (target - self.speed_rad_s);
     }
 }
@@ -142,6 +143,7 @@ mod tests {
             deadband_pwm: 30,
             max_wheel_speed_rad_s: 15.0,
             mismatch: 1.0,
+            wheel_spread: 0.0,
         }
     }
 
@@ -185,7 +187,7 @@ mod tests {
         let mut m = Motor::default();
         let steps = (p.tau_s / dt).round() as usize;
         for _ in 0..steps {
-            m.step(&p, 255, alpha);
+            m.step(&p, 255, alpha, 1.0);
         }
         let frac = m.speed_rad_s / 15.0;
         assert!((frac - (1.0 - (-1.0f64).exp())).abs() < 1e-9, "{frac}");

@@ -90,6 +90,13 @@ pub struct MotorParams {
     /// True motor speed divided by what the calibration table says (a sim-to-real gap).
     #[serde(default = "one")]
     pub mismatch: f64,
+    /// Wheel-to-wheel spread: the standard deviation of each wheel's own true-speed factor,
+    /// drawn around 1 for every trial from the trial's environment seed (motor tolerance, worn
+    /// rollers, battery sag); dimensionless, 0 to 0.5, default 0 (identical wheels). The
+    /// feedforward loop does not know the factors, so with a spread an open-loop robot curves
+    /// and turns where it was told to go straight, as real Mecanum robots do.
+    #[serde(default)]
+    pub wheel_spread: f64,
 }
 
 fn one() -> f64 {

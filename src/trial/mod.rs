@@ -9,7 +9,7 @@
 //! Seeds: the environment seed drives the plume (stream 0) and the sensor's ADC noise
 //! (stream 1); the controller seed drives the controller's own stream. Two controllers given the
 //! same environment seed face the same plume realisation.
-use rand::SeedableRng;
+use rand::{RngExt as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -119,6 +119,10 @@ pub struct TrialResult {
     /// Where a state became NaN or infinite (Some exactly when the outcome is
     /// [`Outcome::NumericalError`]).
     pub numerical_error: Option<NumericalError>,
+    /// The wheels' true-speed factors drawn for this trial ([`wheel_factors`]); None when the
+    /// robot's `motor.wheel_spread` is 0 (and then not serialised).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheel_factors: Option<[f64; 4]>,
     /// One row per sensor sample when [`TrialOptions::record_trajectory`] is set, else empty.
     /// Not serialised.
     #[serde(skip)]
@@ -174,6 +178,21 @@ pub fn environment_streams(seed: u64) -> (ChaCha8Rng, ChaCha8Rng) {
     let mut noise = ChaCha8Rng::seed_from_u64(seed);
     noise.set_stream(1);
     (plume, noise)
+}
+
+/// Each wheel's true-speed factor (FL, FR, RL, RR) for a trial: 1 + `spread` z, z standard
+/// normal, clipped to 3 `spread` either side of 1 and to at least 0.05, from stream 3 of the
+/// environment seed (apart from the plume's and the sensor noise's). All 1 when `spread` is 0.
+pub fn wheel_factors(spread: f64, environment_seed: u64) -> [f64; 4] {
+    if spread <= 0.0 {
+        return [1.0; 4];
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(environment_seed);
+    rng.set_stream(3);
+    std::array::from_fn(|_| {
+        let z: f64 = rng.sample(rand_distr::StandardNormal);
+        (1.0 + spread * z.clamp(-3.0, 3.0)).max(0.05)
+    })
 }
 
 /// The controller's random stream for a seed.
@@ -232,6 +251,11 @@ fn run_validated(
     }
 
     let mut world = World::new(arena, robot, start)?;
+    let spread = robot.params.motor.wheel_spread;
+    let factors = (spread > 0.0).then(|| wheel_factors(spread, seeds.environment));
+    if let Some(f) = factors {
+        world.set_wheel_factors(f);
+    }
     let (plume_rng, mut noise_rng) = environment_streams(seeds.environment);
     let mut plume = Plume::new(arena, plume_rng);
     let mut sensor = Mics5524::new(sensor_params);
@@ -365,6 +389,7 @@ fn run_validated(
         start,
         end,
         numerical_error,
+        wheel_factors: factors,
         trajectory,
     })
 }

@@ -195,3 +195,54 @@ fn a_nan_plume_and_a_nan_sensor_are_each_named() {
     assert_eq!(sensor.outcome, Outcome::NumericalError);
     assert_eq!(sensor.numerical_error.unwrap().module, "sensor");
 }
+
+/// Drives straight forward for `secs` seconds and returns the result (trajectory recorded).
+fn forward_with_spread(spread: f64, environment: u64) -> TrialResult {
+    let mut arena = arena("robot-open");
+    arena.time_limit_s = 4.0;
+    let mut robot = robot();
+    robot.params.motor.wheel_spread = spread;
+    let mut controller = Straight {
+        sign: 1.0,
+        speed: 0.1,
+        setup: None,
+    };
+    let options = TrialOptions {
+        start_index: 0,
+        displacement_scale: 1.0,
+        record_trajectory: true,
+    };
+    let seeds = TrialSeeds {
+        environment,
+        controller: 2,
+    };
+    run_trial(&arena, &robot, &mut controller, seeds, &options).unwrap()
+}
+
+#[test]
+fn identical_wheels_hold_the_heading_and_a_wheel_spread_turns_the_robot() {
+    let nominal = forward_with_spread(0.0, 1);
+    assert_eq!(nominal.wheel_factors, None);
+    let turn = |r: &TrialResult| {
+        let d = r.end.heading_rad - r.start.heading_rad;
+        d.sin().atan2(d.cos()).abs()
+    };
+    assert!(turn(&nominal) < 1e-5, "{:?}", nominal.end);
+    // With a 10 % spread the feedforward loop's straight line turns: the wheels differ and
+    // nothing corrects the heading.
+    let mut turned = Vec::new();
+    for seed in 1..=5 {
+        let r = forward_with_spread(0.1, seed);
+        let f = r.wheel_factors.expect("a spread draws factors");
+        assert_eq!(Some(f), forward_with_spread(0.1, seed).wheel_factors);
+        assert_eq!(f, wheel_factors(0.1, seed));
+        assert!(f.iter().all(|x| (0.7..=1.3).contains(x)), "{f:?}");
+        turned.push(turn(&r));
+    }
+    assert!(
+        turned.iter().any(|&t| t > 0.05),
+        "heading changes over 4 s: {turned:?}"
+    );
+    assert_ne!(wheel_factors(0.1, 1), wheel_factors(0.1, 2));
+    assert_eq!(wheel_factors(0.0, 1), [1.0; 4]);
+}

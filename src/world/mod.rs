@@ -47,6 +47,7 @@ pub struct World {
     feedforward: Feedforward,
     motor_params: MotorParams,
     motors: [Motor; 4],
+    wheel_factors: [f64; 4],
     pwm: [i32; 4],
     motor_alpha: f64,
     dt_s: f64,
@@ -170,6 +171,7 @@ impl World {
             motor_alpha: 1.0 - (-dt_s / motor_params.tau_s).exp(),
             motor_params,
             motors: [Motor::default(); 4],
+            wheel_factors: [1.0; 4],
             pwm: [0; 4],
             dt_s,
             steps: 0,
@@ -184,6 +186,18 @@ impl World {
         self.pwm = self.feedforward.pwm_for(v);
     }
 
+    /// Sets each wheel's own true-speed factor (FL, FR, RL, RR; 1 = nominal), which multiplies
+    /// the motor's steady speed and which the feedforward loop does not know. A trial draws them
+    /// from `motor.wheel_spread`; a new world has all four at 1.
+    pub fn set_wheel_factors(&mut self, factors: [f64; 4]) {
+        self.wheel_factors = factors;
+    }
+
+    /// Each wheel's true-speed factor (FL, FR, RL, RR).
+    pub fn wheel_factors(&self) -> [f64; 4] {
+        self.wheel_factors
+    }
+
     /// Sets raw PWM counts, bypassing the feedforward loop (calibration runs).
     pub fn set_pwm(&mut self, pwm: [i32; 4]) {
         self.pwm = pwm;
@@ -196,8 +210,13 @@ impl World {
 
     /// Advances the world by one physics step.
     pub fn step(&mut self) {
-        for (m, &p) in self.motors.iter_mut().zip(self.pwm.iter()) {
-            m.step(&self.motor_params, p, self.motor_alpha);
+        for ((m, &p), &f) in self
+            .motors
+            .iter_mut()
+            .zip(&self.pwm)
+            .zip(&self.wheel_factors)
+        {
+            m.step(&self.motor_params, p, self.motor_alpha, f);
         }
         let wheels = self.motors.map(|m| m.speed_rad_s);
         let rb = &mut self.physics.bodies[self.body];
