@@ -404,3 +404,44 @@ fn sweep_names_the_best_scale_and_writes_its_files() {
     };
     assert_eq!(seeds(0), seeds(2));
 }
+
+#[test]
+fn a_wheel_spread_swept_from_the_command_line_draws_and_records_wheel_factors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("spread");
+    let o = run(&[
+        "sweep",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "casting",
+        "--trials",
+        "3",
+        "--param",
+        "robot.motor.wheel_spread=0,0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = |k: usize| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(out.join(format!("points/p{k:03}/trials.jsonl")))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    // Identical wheels write no factors (the rows stay as they were); a spread writes four per
+    // trial, different between trials, all near 1.
+    assert!(rows(0).iter().all(|r| r.get("wheel_factors").is_none()));
+    let factors: Vec<Vec<f64>> = rows(1)
+        .iter()
+        .map(|r| serde_json::from_value(r["wheel_factors"].clone()).unwrap())
+        .collect();
+    assert_eq!(factors.len(), 3);
+    assert!(
+        factors
+            .iter()
+            .all(|f| f.len() == 4 && f.iter().all(|x| (0.85..=1.15).contains(x)))
+    );
+    assert_ne!(factors[0], factors[1]);
+}
