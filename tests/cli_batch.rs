@@ -358,25 +358,39 @@ fn compare_flags_a_worse_candidate_only() {
     );
 }
 
+/// A casting sweep in robot-open into `out` with `extra` flags (which set the points).
+fn casting_sweep(out: &Path, extra: &[&str]) -> Output {
+    bin()
+        .args([
+            "sweep",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "casting",
+        ])
+        .args(extra)
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
+/// The rows of point `k` of the sweep in `out`, as JSON.
+fn point_rows(out: &Path, k: usize) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out.join(format!("points/p{k:03}/trials.jsonl")))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
 #[test]
 fn sweep_names_the_best_scale_and_writes_its_files() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
-    let o = run(&[
-        "sweep",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "casting",
-        "--scale",
-        "0.5,10,30",
-        "--trials",
-        "30",
-        "--seed",
-        "0",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = casting_sweep(
+        &out,
+        &["--scale", "0.5,10,30", "--trials", "30", "--seed", "0"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let rates: Vec<f64> = csv
@@ -395,12 +409,11 @@ fn sweep_names_the_best_scale_and_writes_its_files() {
             .starts_with("<svg")
     );
     // Every point ran on the same seeds.
-    let seeds = |k: usize| {
-        std::fs::read_to_string(out.join(format!("points/p{k:03}/trials.jsonl")))
-            .unwrap()
-            .lines()
-            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["seeds"].clone())
-            .collect::<Vec<_>>()
+    let seeds = |k: usize| -> Vec<serde_json::Value> {
+        point_rows(&out, k)
+            .iter()
+            .map(|r| r["seeds"].clone())
+            .collect()
     };
     assert_eq!(seeds(0), seeds(2));
 }
@@ -409,27 +422,17 @@ fn sweep_names_the_best_scale_and_writes_its_files() {
 fn a_wheel_spread_swept_from_the_command_line_draws_and_records_wheel_factors() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("spread");
-    let o = run(&[
-        "sweep",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "casting",
-        "--trials",
-        "3",
-        "--param",
-        "robot.motor.wheel_spread=0,0.05",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = casting_sweep(
+        &out,
+        &[
+            "--trials",
+            "3",
+            "--param",
+            "robot.motor.wheel_spread=0,0.05",
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    let rows = |k: usize| -> Vec<serde_json::Value> {
-        std::fs::read_to_string(out.join(format!("points/p{k:03}/trials.jsonl")))
-            .unwrap()
-            .lines()
-            .map(|l| serde_json::from_str(l).unwrap())
-            .collect()
-    };
+    let rows = |k: usize| point_rows(&out, k);
     // Identical wheels write no factors (the rows stay as they were); a spread writes four per
     // trial, different between trials, all near 1.
     assert!(rows(0).iter().all(|r| r.get("wheel_factors").is_none()));
