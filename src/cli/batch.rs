@@ -112,18 +112,20 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     let b = &args.batch;
     check_trials(b.trials)?;
     let jobs = check_jobs(b.jobs)?;
+    let controller = super::controller_spec(args.controller, &args.external)?;
+    let stop = interrupt_flag();
     let setup = super::load_setup(
         &args.arena,
-        args.controller,
+        &controller,
         &b.setup,
         args.agent.agent,
         args.scale.scale,
-    )?;
+    )?
+    .with_interrupt(stop.clone());
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let experiment = Experiment::new(setup.inputs.clone(), b.seed, b.trials, shard);
     let n = experiment.indices().count() as u64;
     warn(check_work(&setup.arena, n, jobs, &format!("{n} trials"))?.as_deref());
-    let stop = interrupt_flag();
     let options = BatchOptions {
         jobs,
         resume: args.resume,

@@ -202,15 +202,73 @@ pub struct BatchFlags {
     pub jobs: Option<usize>,
 }
 
+/// What `--controller` names: a built-in controller, or `external` (a program of `--exec` or
+/// `--connect`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerArg {
+    /// A built-in controller.
+    Builtin(ControllerKind),
+    /// An external program.
+    External,
+}
+
+impl std::str::FromStr for ControllerArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "external" {
+            return Ok(ControllerArg::External);
+        }
+        s.parse().map(ControllerArg::Builtin).map_err(|_| {
+            format!(
+                "unknown controller `{s}` (choose one of {}, external)",
+                ControllerKind::ALL.map(|k| k.as_str()).join(", ")
+            )
+        })
+    }
+}
+
+/// The external controller program and how it is run: `--exec` or `--connect`, `--realtime`,
+/// `--link-latency`, `--reply-timeout`, `--start-timeout`, `--fresh-process` (`run`, `batch`,
+/// `sweep` with `--controller external`; `rehearse`, where a program is one more contender).
+#[derive(Debug, Args)]
+#[command(next_help_heading = "External controller (--controller external)")]
+pub struct ExternalFlags {
+    /// The program to start, a command line without a shell (quotes group words); it speaks
+    /// JSON Lines on its stdin/stdout (`cpt_arena::formats`, "External controller protocol").
+    #[arg(long, value_name = "'CMD ARGS'", conflicts_with = "connect")]
+    pub exec: Option<String>,
+    /// A program already listening on HOST:PORT (TCP); one connection per worker.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub connect: Option<String>,
+    /// Keep pace with the wall clock (a program that times itself); commands then reach the
+    /// body after the link latency and the program's reply time. Not reproducible.
+    #[arg(long)]
+    pub realtime: bool,
+    /// With --realtime: the link's one-way delay, s [paper 6.1: about 0.02 s over Bluetooth].
+    #[arg(long, value_name = "S", requires = "realtime")]
+    pub link_latency: Option<f64>,
+    /// Seconds the program may take to answer one `samples` message before the trial ends as
+    /// controller_error.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub reply_timeout: f64,
+    /// Seconds the program may take to answer its first `samples` after a `hello` (loading a
+    /// model, say).
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub start_timeout: f64,
+    /// Start a fresh program for every trial (default: one per worker, reused through `reset`).
+    #[arg(long)]
+    pub fresh_process: bool,
+}
+
 /// Flags of `cpt-arena run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting or random.
+    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
-    pub controller: ControllerKind,
+    pub controller: ControllerArg,
     /// The robot and the GP model.
     #[command(flatten)]
     pub setup: SetupFlags,
@@ -226,6 +284,9 @@ pub struct RunArgs {
     /// Output directory (created if needed).
     #[arg(long, display_order = order::OUT)]
     pub out: PathBuf,
+    /// The external program.
+    #[command(flatten)]
+    pub external: ExternalFlags,
 }
 
 /// Flags of `cpt-arena batch`.
@@ -234,9 +295,9 @@ pub struct BatchArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting or random.
+    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
-    pub controller: ControllerKind,
+    pub controller: ControllerArg,
     /// The displacement scale.
     #[command(flatten)]
     pub scale: ScaleFlag,
@@ -259,6 +320,9 @@ pub struct BatchArgs {
     /// `cpt-arena view` (at most 2 MB per 300 s trial).
     #[arg(long)]
     pub record: bool,
+    /// The external program.
+    #[command(flatten)]
+    pub external: ExternalFlags,
 }
 
 /// Flags of `cpt-arena sweep`.
@@ -274,9 +338,9 @@ pub struct SweepArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting or random.
+    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
-    pub controller: ControllerKind,
+    pub controller: ControllerArg,
     /// Displacement scales to sweep, comma-separated (default: the robot file's).
     #[arg(
         long,
@@ -297,6 +361,9 @@ pub struct SweepArgs {
     /// Output directory.
     #[arg(long, display_order = order::OUT)]
     pub out: PathBuf,
+    /// The external program.
+    #[command(flatten)]
+    pub external: ExternalFlags,
 }
 
 /// Flags of `cpt-arena rehearse`.
@@ -324,6 +391,9 @@ pub struct RehearseArgs {
     /// The robot and model, `--trials` (per controller), `--seed`, `--jobs`.
     #[command(flatten)]
     pub batch: BatchFlags,
+    /// An external program rehearsed as one more contender (`--out/external`).
+    #[command(flatten)]
+    pub external: ExternalFlags,
 }
 
 /// Flags of `cpt-arena drive`.

@@ -6,7 +6,8 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use cpt_arena::experiment::{BodySpec, ControllerKind, Setup, SetupError, model_or_default};
+use cpt_arena::controller::external::{ExternalSpec, PAPER_LINK_LATENCY_S, Program};
+use cpt_arena::experiment::{BodySpec, ControllerSpec, Setup, SetupError};
 use cpt_arena::sim::PointAgent;
 
 #[macro_use]
@@ -27,7 +28,7 @@ mod sweep;
 mod tunnel;
 mod view;
 
-use flags::{AgentKind, Cli, Command, SetupFlags};
+use flags::{AgentKind, Cli, Command, ControllerArg, ExternalFlags, SetupFlags};
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -54,19 +55,67 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 /// (the shipped model for gp when `--model` is not given) and the scale, loaded and checked.
 fn load_setup(
     arena: &Path,
-    controller: ControllerKind,
+    controller: &ControllerSpec,
     files: &SetupFlags,
     agent: AgentKind,
     scale: Option<f64>,
 ) -> Result<Setup, SetupError> {
-    let model = model_or_default(controller, files.model.as_deref());
-    Setup::build(
+    Setup::for_controller(
         arena,
         body(agent, files),
         controller,
-        model.as_deref(),
+        files.model.as_deref(),
         scale,
     )
+}
+
+/// The external program `flags` name (`--exec` or `--connect`), or None when they name none;
+/// the other external flags without a program are refused.
+fn external_program(flags: &ExternalFlags) -> anyhow::Result<Option<ExternalSpec>> {
+    let program = match (&flags.exec, &flags.connect) {
+        (Some(cmd), _) => Program::Exec(cmd.clone()),
+        (None, Some(addr)) => Program::Connect(addr.clone()),
+        (None, None) => {
+            if flags.realtime || flags.fresh_process {
+                let flag = if flags.realtime {
+                    "--realtime"
+                } else {
+                    "--fresh-process"
+                };
+                anyhow::bail!(
+                    "{flag} is for an external program: give it with --exec 'CMD ARGS' or --connect HOST:PORT"
+                );
+            }
+            return Ok(None);
+        }
+    };
+    let spec = ExternalSpec {
+        program,
+        reply_timeout_s: flags.reply_timeout,
+        start_timeout_s: flags.start_timeout,
+        realtime_latency_s: flags
+            .realtime
+            .then(|| flags.link_latency.unwrap_or(PAPER_LINK_LATENCY_S)),
+        fresh_process: flags.fresh_process,
+    };
+    spec.validate().map_err(anyhow::Error::msg)?;
+    Ok(Some(spec))
+}
+
+/// The controller `--controller` and the external flags name together: `external` needs a
+/// program (`--exec` or `--connect`), a built-in one refuses them.
+fn controller_spec(arg: ControllerArg, flags: &ExternalFlags) -> anyhow::Result<ControllerSpec> {
+    match (arg, external_program(flags)?) {
+        (ControllerArg::External, Some(spec)) => Ok(ControllerSpec::External(spec)),
+        (ControllerArg::External, None) => anyhow::bail!(
+            "--controller external needs the program: --exec 'CMD ARGS' (started here, JSON Lines on its stdin/stdout) or --connect HOST:PORT"
+        ),
+        (ControllerArg::Builtin(kind), None) => Ok(ControllerSpec::Builtin(kind)),
+        (ControllerArg::Builtin(kind), Some(spec)) => anyhow::bail!(
+            "{} is for --controller external, not --controller {kind}",
+            spec.describe()
+        ),
+    }
 }
 
 /// The body `--agent` names.

@@ -23,6 +23,8 @@ use super::progress::BatchBar;
 /// errors.
 pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     let b = &args.batch;
+    let external = super::external_program(&args.external)?;
+    let stop = interrupt_flag();
     let plan = RehearsalPlan::new(RehearsalSpec {
         arena: args.arena.clone(),
         robot: b.setup.robot.clone(),
@@ -32,9 +34,10 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         master_seed: b.seed,
         jobs: b.jobs,
         out: args.out.clone(),
-    })?;
+        external,
+    })?
+    .with_interrupt(stop.clone());
     warn(plan.warning());
-    let stop = interrupt_flag();
     let rehearsal = match plan.run(&mut BatchBar::default(), &stop) {
         Ok(rehearsal) => rehearsal,
         // "interrupted after ... trials of the gp batch in DIR; ..."
@@ -71,7 +74,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         };
         outln!(
             "{:<10}  {:>3}/{:<3} = {:>5.1} %  {:>5.1}-{:<5.1} %   {:<22}  {:<11}  {:<11}  {}",
-            r.kind.as_str(),
+            r.controller,
             s.successes,
             s.n,
             100.0 * s.rate,
@@ -90,7 +93,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             let s = &r.summary;
             warn(Some(&format!(
                 "warning: the paper's real-robot {} rate, {:.0} %, lies outside the simulated 95 % interval ({:.1}-{:.1} %): here the rehearsal does not predict the real robot",
-                r.kind.as_str(),
+                r.controller,
                 100.0 * p.rate,
                 100.0 * s.rate_ci95[0],
                 100.0 * s.rate_ci95[1]

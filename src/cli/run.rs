@@ -17,9 +17,10 @@ use super::flags::RunArgs;
 /// Prints a one-line result to standard error. Returns exit code 0 whatever the trial's outcome;
 /// unreadable inputs, a trial that cannot start and unwritable files are errors.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let controller = super::controller_spec(args.controller, &args.external)?;
     let setup = super::load_setup(
         &args.arena,
-        args.controller,
+        &controller,
         &args.setup,
         args.agent.agent,
         args.scale.scale,

@@ -22,20 +22,23 @@ use cpt_arena::sim::PointAgent;
 /// 1 to 1024, unreadable inputs, refused work and a failed batch are errors.
 pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     let b = args.batch;
+    let controller = super::controller_spec(args.controller, &args.external)?;
+    let stop = interrupt_flag();
     let plan = SweepPlan::new(SweepSpec {
         arena: args.arena,
         robot: b.setup.robot,
         agent: (args.agent.agent == AgentKind::Point).then(PointAgent::default),
-        controller: args.controller,
+        controller,
         model: b.setup.model,
         scales: args.scale,
         param: args.param,
         trials: b.trials,
         master_seed: b.seed,
         jobs: b.jobs,
-    })?;
+    })?
+    .with_interrupt(stop.clone());
     warn(plan.warning());
-    let sweep = match plan.run(&args.out, &mut BatchBar::default(), &interrupt_flag()) {
+    let sweep = match plan.run(&args.out, &mut BatchBar::default(), &stop) {
         Ok(sweep) => sweep,
         Err(SweepError::Batch(e)) => {
             let what = format!("the sweep in {}", args.out.display());

@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::motion::{BodyVelocity, Rot2};
 
 mod casting;
+pub mod external;
 mod gp;
 mod kind;
 mod pmoth;
@@ -135,17 +136,40 @@ pub struct Motion {
     pub velocity: BodyVelocity,
     /// Label of the controller's state (e.g. `surge`, `zigzag`).
     pub state: &'static str,
+    /// Seconds after the tick at which the body takes the command up; the previous one holds
+    /// until then. 0 for every built-in controller; a `--realtime` external program's link
+    /// latency and reply time.
+    pub delay_s: f64,
 }
 
 impl Motion {
-    /// A motion from a velocity and a state label.
+    /// A motion from a velocity and a state label, taken up at once.
     pub fn new(velocity: BodyVelocity, state: &'static str) -> Self {
-        Motion { velocity, state }
+        Motion {
+            velocity,
+            state,
+            delay_s: 0.0,
+        }
     }
     /// Standing still (zero velocity), with a state label.
     pub fn stop(state: &'static str) -> Self {
         Motion::new(BodyVelocity::default(), state)
     }
+}
+
+/// Why a controller could not answer a tick: the trial ends with outcome `controller_error`
+/// and this reason (an external program that exited, crashed, printed what is not a command or
+/// was silent past its reply timeout).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ControllerFailure {
+    /// Simulated time of the tick that failed, s.
+    pub t_s: f64,
+    /// What went wrong, in one line.
+    pub reason: String,
+    /// What the program wrote on its standard error during the trial (its last lines), when it
+    /// has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stderr: Option<String>,
 }
 
 /// A plume-tracing strategy. Implement it in your own crate to run your strategy through the
@@ -157,6 +181,18 @@ pub trait Controller: Send {
     fn reset(&mut self, setup: &ControllerSetup, rng: ChaCha8Rng);
     /// Called every control period with the samples since the last tick.
     fn tick(&mut self, obs: &Observation<'_>) -> Motion;
+    /// [`Controller::tick`] for a controller that can fail (an external program): the trial
+    /// runner calls this one, and a failure ends the trial as `controller_error`. The default
+    /// never fails.
+    ///
+    /// # Errors
+    /// [`ControllerFailure`] when the controller cannot answer.
+    fn try_tick(&mut self, obs: &Observation<'_>) -> Result<Motion, ControllerFailure> {
+        Ok(self.tick(obs))
+    }
+    /// Told the trial's index in its experiment before [`Controller::reset`] (an external
+    /// program hears it in its `hello`). The default ignores it.
+    fn set_trial_index(&mut self, _index: u64) {}
 }
 
 #[cfg(test)]

@@ -85,10 +85,7 @@ pub struct Comparison {
 }
 
 fn side(dir: &Path, exp: &Experiment, rows: &[TrialRecord]) -> Side {
-    let valid: Vec<&TrialRecord> = rows
-        .iter()
-        .filter(|r| r.outcome != Outcome::NumericalError)
-        .collect();
+    let valid: Vec<&TrialRecord> = rows.iter().filter(|r| !r.outcome.is_error()).collect();
     let n = valid.len() as u64;
     let successes = valid
         .iter()
@@ -160,7 +157,7 @@ fn compare_batches(
             }
         }
         // Trials that ended in a numerical error are neither successes nor failures.
-        if rows.iter().all(|r| r.outcome == Outcome::NumericalError) {
+        if rows.iter().all(|r| r.outcome.is_error()) {
             return Err(CompareError::Empty(dir.display().to_string()));
         }
     }
@@ -186,7 +183,7 @@ fn compare_batches(
             let Some(c) = cand.get(&b.index) else {
                 continue;
             };
-            if b.outcome == Outcome::NumericalError || c.outcome == Outcome::NumericalError {
+            if b.outcome.is_error() || c.outcome.is_error() {
                 continue;
             }
             match (b.outcome == Outcome::Success, c.outcome == Outcome::Success) {

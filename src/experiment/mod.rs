@@ -13,6 +13,11 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::arena::Arena;
+use std::sync::atomic::AtomicBool;
+
+use crate::controller::external::{
+    ExternalController, ExternalInput, ExternalSpec, ProgramContext, StateLabels,
+};
 use crate::controller::{Controller, GP_INPUTS};
 use crate::gp::GpModel;
 use crate::robot::Robot;
@@ -90,6 +95,9 @@ pub enum SetupError {
     /// The GP controller was asked for without a model file.
     #[error("the gp controller needs a model (--model FILE)")]
     ModelMissing,
+    /// The external controller's program or flags are unusable.
+    #[error("external controller: {0}")]
+    External(String),
     /// The model file could not be read, is invalid, or its fast variance could not be prepared.
     #[error(transparent)]
     Model(#[from] crate::gp::GpError),
@@ -163,6 +171,9 @@ pub struct Inputs {
     /// What a point agent senses when not the live plume.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub odour: Option<OdourInput>,
+    /// The external program and how it is run (`--controller external` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<ExternalInput>,
 }
 
 impl From<BadScale> for SetupError {
@@ -246,7 +257,8 @@ pub enum BodySpec<'a> {
 /// Makes a fresh controller for each trial (shared by the batch's threads).
 pub type ControllerFactory = Arc<dyn Fn() -> Box<dyn Controller> + Send + Sync>;
 
-/// The controller of an experiment: a built-in one by name, or a user's own.
+/// The controller of an experiment: a built-in one by name, a user's own in Rust, or a user's
+/// own program.
 #[derive(Clone)]
 pub enum ControllerChoice {
     /// A built-in controller; the gp controller's model is [`Setup::model`].
@@ -254,15 +266,52 @@ pub enum ControllerChoice {
     /// A user's controller (see [`Setup::custom`]): the factory makes a fresh one per trial;
     /// its name is [`Inputs::controller`].
     Custom(ControllerFactory),
+    /// An external program (see [`Setup::external`]).
+    External {
+        /// How to run it.
+        spec: Arc<ExternalSpec>,
+        /// The state labels its programs gave, shared by the experiment's controllers.
+        labels: Arc<StateLabels>,
+        /// Raised to fail a tick that waits on the program (Ctrl-C).
+        stop: Option<Arc<AtomicBool>>,
+    },
 }
 
 impl ControllerChoice {
-    /// The built-in controller, or `None` for a custom one.
+    /// The built-in controller, or `None` for a custom one or a program.
     pub fn kind(&self) -> Option<ControllerKind> {
         match self {
             ControllerChoice::Builtin(kind) => Some(*kind),
-            ControllerChoice::Custom(_) => None,
+            ControllerChoice::Custom(_) | ControllerChoice::External { .. } => None,
         }
+    }
+}
+
+/// The name of the external controller in every output (`--controller external`).
+pub const EXTERNAL: &str = "external";
+
+/// A controller as a command line names it: a built-in one, or an external program.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerSpec {
+    /// A built-in controller.
+    Builtin(ControllerKind),
+    /// An external program ([`Setup::external`]).
+    External(ExternalSpec),
+}
+
+impl ControllerSpec {
+    /// The name in every output: the built-in's name, or `external`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ControllerSpec::Builtin(k) => k.as_str(),
+            ControllerSpec::External(_) => EXTERNAL,
+        }
+    }
+}
+
+impl From<ControllerKind> for ControllerSpec {
+    fn from(k: ControllerKind) -> Self {
+        ControllerSpec::Builtin(k)
     }
 }
 
@@ -401,6 +450,84 @@ impl Setup {
         files.finish(ControllerChoice::Custom(Arc::new(factory)), name, None)
     }
 
+    /// A setup of the controller `controller` names on any body: [`Setup::build`] for a
+    /// built-in one (the gp controller with the shipped [`DEFAULT_MODEL`] unless `model_path`
+    /// is given), [`Setup::external`] for a program (which takes no model file: the program
+    /// loads its own).
+    ///
+    /// # Errors
+    /// As [`Setup::build`] and [`Setup::external`]; [`SetupError::ModelNotUsed`] for a model
+    /// file given with a program.
+    pub fn for_controller(
+        arena_path: &Path,
+        body: BodySpec<'_>,
+        controller: &ControllerSpec,
+        model_path: Option<&Path>,
+        scale: Option<f64>,
+    ) -> Result<Setup, SetupError> {
+        match controller {
+            ControllerSpec::Builtin(kind) => {
+                let model = model_or_default(*kind, model_path);
+                Setup::build(arena_path, body, *kind, model.as_deref(), scale)
+            }
+            ControllerSpec::External(spec) => {
+                if let Some(m) = model_path {
+                    return Err(SetupError::ModelNotUsed {
+                        controller: EXTERNAL,
+                        path: m.to_path_buf(),
+                    });
+                }
+                Setup::external(arena_path, body, spec.clone(), scale)
+            }
+        }
+    }
+
+    /// An experiment whose controller is the external program of `spec` (see
+    /// [`crate::controller::external`]), on any body. Batches, sweeps, comparisons and seeds
+    /// work as for the built-in controllers; with a program that uses only its `seed`, in
+    /// lockstep, a trial is the same for any number of threads.
+    ///
+    /// # Errors
+    /// [`SetupError::External`] for a bad spec (a timeout that is not positive, an unclosed
+    /// quote, an address without a port); the files' errors as [`Setup::build`].
+    pub fn external(
+        arena_path: &Path,
+        body: BodySpec<'_>,
+        spec: ExternalSpec,
+        scale: Option<f64>,
+    ) -> Result<Setup, SetupError> {
+        spec.validate().map_err(SetupError::External)?;
+        let files = Files {
+            arena: Arena::load(arena_path)?,
+            arena_path,
+            body,
+            scale,
+        };
+        let choice = ControllerChoice::External {
+            spec: Arc::new(spec.clone()),
+            labels: Arc::default(),
+            stop: None,
+        };
+        let mut setup = files.finish(choice, EXTERNAL, None)?;
+        setup.inputs.external = Some(spec.input());
+        Ok(setup)
+    }
+
+    /// An external program's tick that waits when `stop` is raised fails at once (a batch
+    /// raises it on Ctrl-C and does not write that trial). No effect on other controllers.
+    pub fn with_interrupt(mut self, stop: Arc<AtomicBool>) -> Setup {
+        if let ControllerChoice::External { stop: s, .. } = &mut self.controller {
+            *s = Some(stop);
+        }
+        self
+    }
+
+    /// True when one controller should serve a worker's trials one after another (an external
+    /// program reused through `reset`), false when each trial gets a fresh one.
+    pub fn reuses_controller(&self) -> bool {
+        matches!(&self.controller, ControllerChoice::External { spec, .. } if !spec.fresh_process)
+    }
+
     /// Every trial begins from start pose `start_index` of the arena (recorded in the inputs).
     ///
     /// # Errors
@@ -451,6 +578,27 @@ impl Setup {
     pub fn make_controller(&self) -> Box<dyn Controller> {
         match &self.controller {
             ControllerChoice::Custom(factory) => factory(),
+            ControllerChoice::External { spec, labels, stop } => {
+                let sensor = match &self.body {
+                    BodyChoice::Robot(r) => r.params.sensor.clone(),
+                    BodyChoice::Point(_) => Mics5524Params::default(),
+                };
+                let context = ProgramContext {
+                    arena: self.arena.name.clone(),
+                    body: match &self.body {
+                        BodyChoice::Robot(_) => "robot",
+                        BodyChoice::Point(_) => "point",
+                    },
+                    adc_bits: sensor.adc_bits,
+                    adc_reference_v: sensor.adc_reference_v,
+                };
+                Box::new(ExternalController::new(
+                    spec.clone(),
+                    context,
+                    labels.clone(),
+                    stop.clone(),
+                ))
+            }
             ControllerChoice::Builtin(kind) => kind
                 .make(self.model.as_ref())
                 .expect("a gp setup holds its model"),
@@ -472,6 +620,20 @@ impl Setup {
         record: bool,
         observers: &mut [&mut dyn Observer],
     ) -> Result<TrialRun, TrialError> {
+        let mut controller = self.make_controller();
+        self.run_with(controller.as_mut(), master, index, record, observers)
+    }
+
+    /// [`Setup::run_observed`] with a controller the caller keeps (a batch's worker reuses one
+    /// external program across its trials: [`Setup::reuses_controller`]); it is reset first.
+    pub fn run_with(
+        &self,
+        controller: &mut dyn Controller,
+        master: u64,
+        index: u64,
+        record: bool,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<TrialRun, TrialError> {
         let seeds = trial_seeds(master, index);
         let start_index = self
             .inputs
@@ -482,16 +644,11 @@ impl Setup {
             displacement_scale: self.displacement_scale,
             record_trajectory: record,
         };
-        let mut controller = self.make_controller();
+        controller.set_trial_index(index);
         let result = match &self.body {
-            BodyChoice::Robot(robot) => run_trial_observed(
-                &self.arena,
-                robot,
-                controller.as_mut(),
-                seeds,
-                &options,
-                observers,
-            )?,
+            BodyChoice::Robot(robot) => {
+                run_trial_observed(&self.arena, robot, controller, seeds, &options, observers)?
+            }
             BodyChoice::Point(agent) => {
                 let sensor = Mics5524Params::default();
                 let sensing = match &self.odour {
@@ -502,7 +659,7 @@ impl Setup {
                     &self.arena,
                     agent,
                     sensing,
-                    controller.as_mut(),
+                    controller,
                     seeds,
                     &options,
                     observers,
@@ -568,6 +725,7 @@ impl Files<'_> {
             agent,
             start_index: None,
             odour: None,
+            external: None,
             controller: name.to_string(),
             model: model_file,
             displacement_scale: format!("{displacement_scale}"),

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use super::Inputs;
 use crate::arena::Pose2;
+use crate::controller::ControllerFailure;
 use crate::trial::{NumericalError, Outcome, TrialResult, TrialSeeds};
 
 /// One finished trial of an experiment: its index, seeds, outcome and metrics, and the hashes
@@ -36,6 +37,10 @@ pub struct TrialRecord {
     /// Where the trial went numerically wrong (`numerical_error` outcome only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub numerical_error: Option<NumericalErrorRow>,
+    /// Why the controller failed, with what its program wrote on stderr (`controller_error`
+    /// outcome only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_error: Option<ControllerFailure>,
     /// The wheels' true-speed factors (FL, FR, RL, RR) drawn for this trial; absent when the
     /// robot's `motor.wheel_spread` is 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -67,6 +72,7 @@ impl TrialRecord {
             sinuosity: result.sinuosity.is_finite().then_some(result.sinuosity),
             final_distance_m: result.final_distance_m,
             numerical_error: result.numerical_error.as_ref().map(Into::into),
+            controller_error: result.controller_error.clone(),
             wheel_factors: result.wheel_factors,
             inputs: inputs.row_inputs(),
             version: env!("CARGO_PKG_VERSION").into(),
@@ -155,7 +161,7 @@ pub struct TrialFile<'a> {
 impl Serialize for TrialFile<'_> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let r = &self.run.record;
-        let mut s = serializer.serialize_struct("TrialFile", 17)?;
+        let mut s = serializer.serialize_struct("TrialFile", 18)?;
         s.serialize_field("program", env!("CARGO_PKG_NAME"))?;
         s.serialize_field("version", &r.version)?;
         s.serialize_field("inputs", self.inputs)?;
@@ -172,6 +178,10 @@ impl Serialize for TrialFile<'_> {
         s.serialize_field::<Pose2>("start", &self.run.result.start)?;
         s.serialize_field::<Pose2>("end", &self.run.result.end)?;
         s.serialize_field("numerical_error", &r.numerical_error)?;
+        match &r.controller_error {
+            Some(e) => s.serialize_field("controller_error", e)?,
+            None => s.skip_field("controller_error")?,
+        }
         match &r.wheel_factors {
             Some(w) => s.serialize_field("wheel_factors", w)?,
             None => s.skip_field("wheel_factors")?,

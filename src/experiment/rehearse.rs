@@ -12,6 +12,7 @@ use super::compare::{CompareError, Comparison, compare};
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
 use super::stats::{Z_95, wilson_interval};
 use super::{ControllerKind, Setup, SetupError, model_or_default};
+use crate::controller::external::ExternalSpec;
 use crate::report::rehearsal::{RehearsedController, rehearsal_figure};
 use crate::trial::TrialError;
 use crate::util::{OutputDirError, WriteError, write_result};
@@ -44,9 +45,11 @@ pub struct RehearsalSpec {
     pub master_seed: u64,
     /// Worker threads (None: all cores).
     pub jobs: Option<usize>,
-    /// The output directory: one batch per controller inside (`gp`, `pmoth`, `casting`) and
-    /// `rehearsal.svg`.
+    /// The output directory: one batch per controller inside (`gp`, `pmoth`, `casting`, and
+    /// `external` with a program) and `rehearsal.svg`.
     pub out: PathBuf,
+    /// An external program rehearsed as one more contender, after the built-in ones.
+    pub external: Option<ExternalSpec>,
 }
 
 /// Why a rehearsal could not run.
@@ -63,15 +66,15 @@ pub enum RehearsalError {
     #[error(transparent)]
     OutputDir(#[from] OutputDirError),
     /// A controller's batch failed or was interrupted ([`BatchError::Interrupted`]).
-    #[error("the {} batch in {}", kind.as_str(), dir.display())]
+    #[error("the {controller} batch in {}", dir.display())]
     Batch {
-        /// The controller whose batch it was.
-        kind: ControllerKind,
+        /// The controller whose batch it was (`gp`, `pmoth`, `casting`, `external`).
+        controller: &'static str,
         /// The batch directory.
         dir: PathBuf,
         /// What went wrong.
         #[source]
-        source: BatchError,
+        source: Box<BatchError>,
     },
     /// The GP and P-Moth batches could not be compared.
     #[error(transparent)]
@@ -88,7 +91,7 @@ impl RehearsalError {
     /// The batch error behind a failed or interrupted controller's batch.
     pub fn batch_error(&self) -> Option<&BatchError> {
         match self {
-            RehearsalError::Batch { source, .. } => Some(source),
+            RehearsalError::Batch { source, .. } => Some(source.as_ref()),
             _ => None,
         }
     }
@@ -105,8 +108,8 @@ pub struct RehearsalPlan {
 /// One controller's result beside the paper's.
 #[derive(Debug, Clone)]
 pub struct RehearsedResult {
-    /// The controller.
-    pub kind: ControllerKind,
+    /// The controller: `gp`, `pmoth`, `casting` or `external`.
+    pub controller: &'static str,
     /// Its batch's summary.
     pub summary: Summary,
     /// The paper's real-robot result for it (None when the paper did not run it).
@@ -142,7 +145,7 @@ pub struct Rehearsal {
     pub arena_name: String,
     /// The displacement scale every controller ran with, as recorded in the inputs.
     pub displacement_scale: String,
-    /// One result per controller of [`REHEARSED`], in that order.
+    /// One result per controller of [`REHEARSED`], in that order, then the external program's.
     pub results: Vec<RehearsedResult>,
     /// McNemar's exact one-sided test of "P-Moth succeeds less often than GP" on the same
     /// seeds (GP the base, P-Moth the candidate).
@@ -176,7 +179,16 @@ impl RehearsalPlan {
                 spec.scale,
             )?);
         }
-        let rows = spec.trials.saturating_mul(REHEARSED.len() as u64);
+        if let Some(program) = &spec.external {
+            let body = super::BodySpec::Robot(&spec.robot);
+            setups.push(Setup::external(
+                &spec.arena,
+                body,
+                program.clone(),
+                spec.scale,
+            )?);
+        }
+        let rows = spec.trials.saturating_mul(setups.len() as u64);
         let warning = check_work(&setups[0].arena, rows, jobs, &format!("{rows} trials"))?;
         Ok(RehearsalPlan {
             spec,
@@ -191,9 +203,20 @@ impl RehearsalPlan {
         self.warning.as_deref()
     }
 
-    /// The batch directory of a controller.
-    pub fn batch_dir(&self, kind: ControllerKind) -> PathBuf {
-        self.spec.out.join(kind.as_str())
+    /// The batch directory of a controller (`gp`, `pmoth`, `casting`, `external`).
+    pub fn batch_dir(&self, controller: &str) -> PathBuf {
+        self.spec.out.join(controller)
+    }
+
+    /// An external program's tick that waits fails at once when `stop` is raised
+    /// ([`Setup::with_interrupt`]); pass the flag given to [`RehearsalPlan::run`].
+    pub fn with_interrupt(mut self, stop: std::sync::Arc<AtomicBool>) -> RehearsalPlan {
+        self.setups = self
+            .setups
+            .into_iter()
+            .map(|s| s.with_interrupt(stop.clone()))
+            .collect();
+        self
     }
 
     /// Checks that the output directory can take the rows, runs one batch per controller on the
@@ -210,7 +233,7 @@ impl RehearsalPlan {
         stop: &AtomicBool,
     ) -> Result<Rehearsal, RehearsalError> {
         let spec = &self.spec;
-        let rows = spec.trials.saturating_mul(REHEARSED.len() as u64);
+        let rows = spec.trials.saturating_mul(self.setups.len() as u64);
         crate::util::probe_output_dir(&spec.out, rows.saturating_mul(ROW_BYTES_ESTIMATE))?;
         let options = BatchOptions {
             jobs: self.jobs,
@@ -218,25 +241,32 @@ impl RehearsalPlan {
             record: false,
         };
         let mut results = Vec::new();
-        for (kind, setup) in REHEARSED.into_iter().zip(&self.setups) {
-            let dir = self.batch_dir(kind);
+        for setup in &self.setups {
+            let kind = setup.controller.kind();
+            let controller = kind.map_or(super::EXTERNAL, |k| k.as_str());
+            let dir = self.batch_dir(controller);
             let experiment = Experiment::new(
                 setup.inputs.clone(),
                 spec.master_seed,
                 spec.trials,
                 Shard::WHOLE,
             );
-            let summary = run_batch(setup, &experiment, &dir, &options, progress, stop)
-                .map_err(|source| RehearsalError::Batch { kind, dir, source })?;
+            let summary = run_batch(setup, &experiment, &dir, &options, progress, stop).map_err(
+                |source| RehearsalError::Batch {
+                    controller,
+                    dir,
+                    source: Box::new(source),
+                },
+            )?;
             results.push(RehearsedResult {
-                kind,
+                controller,
                 summary,
-                paper: paper_result(kind),
+                paper: kind.and_then(paper_result),
             });
         }
         let gp_vs_pmoth = compare(
-            &self.batch_dir(ControllerKind::Gp),
-            &self.batch_dir(ControllerKind::Pmoth),
+            &self.batch_dir(ControllerKind::Gp.as_str()),
+            &self.batch_dir(ControllerKind::Pmoth.as_str()),
             0.05,
             false,
         )?;
@@ -261,7 +291,7 @@ impl RehearsalPlan {
             .iter()
             .zip(&runs)
             .map(|(r, run)| RehearsedController {
-                name: r.kind.as_str(),
+                name: r.controller,
                 rate: r.summary.rate,
                 rate_ci95: r.summary.rate_ci95,
                 paper_rate: r.paper.map(|p| p.rate),

@@ -290,8 +290,25 @@ pub fn record_trial(
     master: u64,
     index: u64,
 ) -> Result<(TrialRun, Replay), crate::trial::TrialError> {
+    record_trial_with(setup, None, master, index)
+}
+
+/// [`record_trial`] on the caller's controller when given (see [`Setup::run_with`]), else a
+/// fresh one.
+///
+/// # Errors
+/// A trial that cannot start.
+pub fn record_trial_with(
+    setup: &Setup,
+    controller: Option<&mut dyn crate::controller::Controller>,
+    master: u64,
+    index: u64,
+) -> Result<(TrialRun, Replay), crate::trial::TrialError> {
     let mut recorder = ReplayRecorder::default();
-    let run = setup.run_observed(master, index, true, &mut [&mut recorder])?;
+    let run = match controller {
+        Some(c) => setup.run_with(c, master, index, true, &mut [&mut recorder])?,
+        None => setup.run_observed(master, index, true, &mut [&mut recorder])?,
+    };
     let replay = recorder.finish(setup, master, &run);
     Ok((run, replay))
 }

@@ -9,7 +9,7 @@ use super::batch::{
     run_batch,
 };
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
-use super::{BodySpec, ControllerKind, Setup, SetupError, model_or_default};
+use super::{BodySpec, ControllerSpec, Setup, SetupError};
 use crate::report::svg::{RateSeries, rate_chart_svg};
 use crate::sim::PointAgent;
 use crate::util::{CsvText, OutputDirError, WriteError, write_result};
@@ -149,8 +149,8 @@ pub struct SweepSpec {
     pub robot: PathBuf,
     /// The moth-scale point agent, when it replaces the robot (`robot.KEY` cannot be swept).
     pub agent: Option<PointAgent>,
-    /// The controller run at every point.
-    pub controller: ControllerKind,
+    /// The controller run at every point (a built-in one or an external program).
+    pub controller: ControllerSpec,
     /// The GP model file (gp controller; None: the shipped [`super::DEFAULT_MODEL`]).
     pub model: Option<PathBuf>,
     /// Displacement scales to sweep (empty: the robot file's).
@@ -172,6 +172,7 @@ pub struct SweepPlan {
     model: Option<PathBuf>,
     jobs: usize,
     warning: Option<String>,
+    interrupt: Option<std::sync::Arc<AtomicBool>>,
 }
 
 /// A finished sweep: its points in order (scales outer, parameter values inner).
@@ -212,7 +213,7 @@ impl SweepPlan {
             super::check_scale(s).map_err(|e| SweepError::Scale(e.0))?;
         }
         let jobs = check_jobs(spec.jobs)?;
-        let model = model_or_default(spec.controller, spec.model.as_deref());
+        let model = spec.model.clone();
         // The cost (from the base arena) of every point's trials.
         let rows = spec.trials.saturating_mul(spec.scales.len().max(1) as u64);
         let base = crate::arena::Arena::load(&spec.arena).map_err(SetupError::from)?;
@@ -222,7 +223,15 @@ impl SweepPlan {
             model,
             jobs,
             warning,
+            interrupt: None,
         })
+    }
+
+    /// An external program's tick that waits fails at once when `stop` is raised
+    /// ([`Setup::with_interrupt`]); pass the flag given to [`SweepPlan::run`].
+    pub fn with_interrupt(mut self, stop: std::sync::Arc<AtomicBool>) -> SweepPlan {
+        self.interrupt = Some(stop);
+        self
     }
 
     /// A line to show before running when the work will take long (with its estimate).
@@ -328,8 +337,16 @@ impl SweepPlan {
                     Some(agent) => BodySpec::Point(agent.clone()),
                     None => BodySpec::Robot(&robot),
                 };
-                let setup =
-                    Setup::build(&arena, body, spec.controller, self.model.as_deref(), scale)?;
+                let mut setup = Setup::for_controller(
+                    &arena,
+                    body,
+                    &spec.controller,
+                    self.model.as_deref(),
+                    scale,
+                )?;
+                if let Some(stop) = &self.interrupt {
+                    setup = setup.with_interrupt(stop.clone());
+                }
                 setups.push((setup, value.cloned(), point_dir));
             }
         }
@@ -482,6 +499,7 @@ mod tests {
             agent: None,
             start_index: None,
             odour: None,
+            external: None,
             controller: ControllerKind::Random.as_str().into(),
             model: None,
             displacement_scale: scale.to_string(),

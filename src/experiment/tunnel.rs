@@ -526,7 +526,7 @@ fn read_sinuosities(dir: &Path) -> Result<Vec<f64>, TunnelError> {
     })?;
     Ok(rows
         .iter()
-        .filter(|r| r.outcome != crate::sim::Outcome::NumericalError)
+        .filter(|r| !r.outcome.is_error())
         .filter_map(|r| r.sinuosity)
         .collect())
 }

@@ -26,7 +26,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::arena::{Arena, Boundary};
-use crate::controller::{Controller, ControllerSetup, Motion, Observation};
+use crate::controller::{Controller, ControllerFailure, ControllerSetup, Motion, Observation};
 use crate::motion::{BodyVelocity, Pose2};
 use crate::plume::Plume;
 use crate::sensor::Mics5524;
@@ -48,18 +48,28 @@ pub enum Outcome {
     Timeout,
     /// A state became NaN or infinite; see [`RunEnd::numerical_error`].
     NumericalError,
+    /// The controller failed (an external program exited, crashed, printed what is not a
+    /// command, or was silent past its reply timeout); see [`RunEnd::controller_error`].
+    ControllerError,
 }
 
 impl Outcome {
-    /// The outcome's name as it is serialised: `success`, `left_field`, `timeout` or
-    /// `numerical_error`.
+    /// The outcome's name as it is serialised: `success`, `left_field`, `timeout`,
+    /// `numerical_error` or `controller_error`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Outcome::Success => "success",
             Outcome::LeftField => "left_field",
             Outcome::Timeout => "timeout",
             Outcome::NumericalError => "numerical_error",
+            Outcome::ControllerError => "controller_error",
         }
+    }
+
+    /// True for the outcomes that say nothing about the strategy (`numerical_error`,
+    /// `controller_error`): counted apart, neither a success nor a failure.
+    pub fn is_error(&self) -> bool {
+        matches!(self, Outcome::NumericalError | Outcome::ControllerError)
     }
 }
 
@@ -260,6 +270,8 @@ pub struct RunEnd {
     pub end: Pose2,
     /// Where a state became non-finite ([`Outcome::NumericalError`] only).
     pub numerical_error: Option<NumericalError>,
+    /// Why the controller failed ([`Outcome::ControllerError`] only).
+    pub controller_error: Option<ControllerFailure>,
 }
 
 /// The sense phase: the driver reads the plume, then the observers, then the plume advances.
@@ -333,6 +345,9 @@ pub fn run_agent(
     let mut outcome = Outcome::Timeout;
     let mut time_to_source = None;
     let mut numerical_error = None;
+    let mut controller_error = None;
+    // A command the body takes up at a later step (a realtime program's latency).
+    let mut pending: Option<(u64, BodyVelocity)> = None;
     let mut step: u64 = 0;
     let at_source = |p: Pose2| arena.distance_to_source(p.x_m, p.y_m) <= arena.success_radius_m;
     let mut fail = |step: u64, module: &'static str| {
@@ -406,10 +421,17 @@ pub fn run_agent(
             }
             // 4. Control: the controller sees the samples since its last tick.
             if step.is_multiple_of(clocks.control_every) {
-                let motion = controller.tick(&Observation {
+                let motion = match controller.try_tick(&Observation {
                     t_s: t,
                     samples_v: &samples,
-                });
+                }) {
+                    Ok(motion) => motion,
+                    Err(failure) => {
+                        controller_error = Some(failure);
+                        outcome = Outcome::ControllerError;
+                        break;
+                    }
+                };
                 samples.clear();
                 if !motion.velocity.is_finite() {
                     fail(step, "controller");
@@ -420,7 +442,13 @@ pub fn run_agent(
                 for o in observers.iter_mut() {
                     o.on_command(t, &motion);
                 }
-                body.command(motion.velocity);
+                if motion.delay_s > 0.0 {
+                    let later = (motion.delay_s / dt).ceil() as u64;
+                    pending = Some((step + later, motion.velocity));
+                } else {
+                    pending = None;
+                    body.command(motion.velocity);
+                }
             }
         }
         if step >= clocks.total_steps {
@@ -429,6 +457,12 @@ pub fn run_agent(
         // 5. Move.
         if let Driver::Behaviour(b) = &mut driver {
             body.command(b.command(t, dt));
+        }
+        if let Some((at, v)) = pending
+            && step >= at
+        {
+            body.command(v);
+            pending = None;
         }
         body.step(arena, dt);
         step += 1;
@@ -458,6 +492,7 @@ pub fn run_agent(
         path_length_m: path_length,
         end: body.pose(),
         numerical_error,
+        controller_error,
     }
 }
 

@@ -14,7 +14,7 @@ use rand::RngExt as _;
 use serde::{Deserialize, Serialize};
 
 use crate::arena::{Arena, Pose2};
-use crate::controller::{Controller, ControllerSetup, Pace};
+use crate::controller::{Controller, ControllerFailure, ControllerSetup, Pace};
 use crate::plume::Plume;
 use crate::robot::Robot;
 use crate::sensor::{Mics5524, Mics5524Params};
@@ -87,6 +87,10 @@ pub struct TrialResult {
     /// Where a state became NaN or infinite (Some exactly when the outcome is
     /// [`Outcome::NumericalError`]).
     pub numerical_error: Option<NumericalError>,
+    /// Why the controller failed (Some exactly when the outcome is
+    /// [`Outcome::ControllerError`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_error: Option<ControllerFailure>,
     /// The wheels' true-speed factors drawn for this trial ([`wheel_factors`]); None when the
     /// robot's `motor.wheel_spread` is 0 (and then not serialised).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -443,6 +447,7 @@ impl TrialResult {
             start,
             end: end.end,
             numerical_error: end.numerical_error,
+            controller_error: end.controller_error,
             wheel_factors: None,
             trajectory,
         }

@@ -8,24 +8,29 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use super::{BatchError, io};
-use crate::experiment::replay::{record_trial, replay_file_name, replay_json};
+use crate::controller::Controller;
+use crate::experiment::replay::{record_trial_with, replay_file_name, replay_json};
 use crate::experiment::{Setup, TrialRecord};
+use crate::trial::Outcome;
 
-/// Trial `index`, with its replay written into `replays` when given.
+/// Trial `index`, with its replay written into `replays` when given; on the worker's own
+/// controller `kept` when it has one (an external program reused across trials).
 fn run_one(
     setup: &Setup,
+    kept: Option<&mut dyn Controller>,
     master_seed: u64,
     index: u64,
     replays: Option<&Path>,
 ) -> Result<TrialRecord, BatchError> {
     let trial = |cause| BatchError::Trial { index, cause };
     let Some(dir) = replays else {
-        return setup
-            .run(master_seed, index, false)
-            .map(|run| run.record)
-            .map_err(trial);
+        let run = match kept {
+            Some(c) => setup.run_with(c, master_seed, index, false, &mut []),
+            None => setup.run(master_seed, index, false),
+        };
+        return run.map(|run| run.record).map_err(trial);
     };
-    let (run, replay) = record_trial(setup, master_seed, index).map_err(trial)?;
+    let (run, replay) = record_trial_with(setup, kept, master_seed, index).map_err(trial)?;
     let path = dir.join(replay_file_name(index));
     crate::util::write_atomic(&path, replay_json(&replay).as_bytes()).map_err(io(&path))?;
     Ok(run.record)
@@ -60,6 +65,8 @@ pub(super) fn run_in_order(
                 for _ in 0..jobs {
                     let tx = tx.clone();
                     s.spawn(move |_| {
+                        // One external program serves this worker's trials one after another.
+                        let mut kept = setup.reuses_controller().then(|| setup.make_controller());
                         loop {
                             if stop.load(Ordering::Relaxed) {
                                 break;
@@ -67,7 +74,15 @@ pub(super) fn run_in_order(
                             let k = next.fetch_add(1, Ordering::Relaxed);
                             let Some(&index) = todo.get(k) else { break };
                             let t0 = Instant::now();
-                            let row = run_one(setup, master_seed, index, replays);
+                            let controller = kept.as_mut().map(|c| &mut **c as &mut dyn Controller);
+                            let row = run_one(setup, controller, master_seed, index, replays);
+                            // A program stopped by Ctrl-C (its process group hears it too) says
+                            // nothing of the strategy: that trial is left for --resume.
+                            if stop.load(Ordering::Relaxed)
+                                && matches!(&row, Ok(r) if r.outcome == Outcome::ControllerError)
+                            {
+                                break;
+                            }
                             if tx.send((k, row, t0.elapsed().as_secs_f64())).is_err() {
                                 break;
                             }

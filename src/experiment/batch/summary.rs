@@ -6,12 +6,11 @@ use serde::{Deserialize, Serialize};
 use super::Experiment;
 use crate::experiment::TrialRecord;
 use crate::experiment::stats::{Z_95, mean_sd, quartiles, rate, wilson_interval};
-use crate::trial::Outcome;
 
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
-    /// Trials counted (numerical errors excluded).
+    /// Trials counted (numerical and controller errors excluded).
     pub n: u64,
     /// Trials that reached the source.
     pub successes: u64,
@@ -19,7 +18,8 @@ pub struct Summary {
     pub rate: f64,
     /// 95 % Wilson score interval of the rate.
     pub rate_ci95: [f64; 2],
-    /// Counts by outcome (`numerical_error` kept apart from successes and failures).
+    /// Counts by outcome (`numerical_error` and `controller_error` kept apart from successes
+    /// and failures).
     pub outcomes: BTreeMap<String, u64>,
     /// Median and quartiles of the time to source over successes, s.
     pub time_to_source_s: Option<Quartiles>,
@@ -51,13 +51,13 @@ impl Summary {
             *outcomes.entry(r.outcome.as_str().to_string()).or_insert(0) += 1;
         }
         let successes = outcomes.get("success").copied().unwrap_or(0);
-        let errors = outcomes.get("numerical_error").copied().unwrap_or(0);
+        let errors = rows.iter().filter(|r| r.outcome.is_error()).count() as u64;
         let n = rows.len() as u64 - errors;
         let times: Vec<f64> = rows.iter().filter_map(|r| r.time_to_source_s).collect();
         // A numerically failed trial's path stops at the error: not a path of the strategy.
         let sin: Vec<f64> = rows
             .iter()
-            .filter(|r| r.outcome != Outcome::NumericalError)
+            .filter(|r| !r.outcome.is_error())
             .filter_map(|r| r.sinuosity)
             .collect();
         let (lo, hi) = wilson_interval(successes, n, Z_95);
