@@ -175,10 +175,12 @@
 //! # `trials.jsonl` (one line per trial of a batch)
 //!
 //! Trial index, start index, seeds, outcome (`success`, `left_field`, `timeout`,
-//! `numerical_error`), time to source (s, null unless a success), end time (s), path length
+//! `numerical_error`, `controller_error`), time to source (s, null unless a success), end time (s), path length
 //! (m), sinuosity (path length / start-to-source distance), final distance (m), the SHA-256 of
 //! the inputs and the program version; `wheel_factors` (FL, FR, RL, RR) only when the robot
-//! has a `motor.wheel_spread`. See [`crate::experiment::TrialRecord`].
+//! has a `motor.wheel_spread`; `controller_error` (`t_s`, `reason`, the program's last
+//! `stderr` lines) only when an external program failed. See
+//! [`crate::experiment::TrialRecord`].
 //!
 //! ```
 //! let line = r#"{"index":0,"start_index":0,"seeds":{"environment":17,"controller":18},"outcome":"success","time_to_source_s":16.64,"end_time_s":16.64,"path_length_m":1.34,"sinuosity":0.89,"final_distance_m":0.2496,"inputs":{"arena":"b799","robot_urdf":"a7b1","robot_toml":"32c8"},"version":"0.1.0"}"#;
@@ -189,7 +191,7 @@
 //!
 //! # `summary.json` (end of a batch)
 //!
-//! n (trials without numerical errors), successes, rate, its 95 % Wilson interval, counts by
+//! n (trials without numerical or controller errors), successes, rate, its 95 % Wilson interval, counts by
 //! outcome, time-to-source quartiles (s), sinuosity mean and sd, and the experiment (inputs with
 //! hashes, master seed, trials, shard, version). See [`crate::experiment::batch::Summary`].
 //!
@@ -296,5 +298,55 @@
 //! assert_eq!(json["format"], "cpt-arena-replay");
 //! assert_eq!(json["samples"]["t_ms"][0], 100); // the first sample, after one sensor period
 //! assert_eq!(json["plume"]["t_ms"][1], 250);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # External controller protocol (JSON Lines, version 1)
+//!
+//! `--controller external --exec 'CMD ARGS'` starts a program and speaks to it on its
+//! stdin/stdout; `--connect HOST:PORT` speaks the same over TCP. One JSON object per line
+//! (UTF-8, ended by `\n`, at most 1 MiB), each with a `type`; SI units, angles in radians
+//! counter-clockwise. See [`crate::controller::external`].
+//!
+//! Simulator to program:
+//! - `hello` (the first trial of a program) and `reset` (every further trial on it), the same
+//!   fields: `protocol` (1), `simulator`, `arena` (its name), `body` (`robot` or `point`),
+//!   `trial` (index), `seed` (for the program's own randomness; the same trial gets the same
+//!   seed), `upwind_body_rad` (upwind in the body frame at the start), `sample_period_s`,
+//!   `control_period_s`, `execution_s` (over what time a displacement is covered),
+//!   `displacement_scale` (body metres per moth metre, which the built-in controllers apply),
+//!   `adc_bits` and `adc_reference_v` (volts = counts x reference / 2^bits). Not answered.
+//! - `samples`, every control period: `t_s` (the tick) and `samples`, the sensor samples since
+//!   the last tick, oldest first (none at t = 0), each `t_s`, `volts` and `adc` (counts).
+//!   Answered by exactly one `command`.
+//! - `bye`: the program should exit (it is killed if it has not within 2 s).
+//!
+//! Program to simulator: `command`, with `frame` (`body`: x forward, y left; or `wind`: x
+//! downwind, y left of downwind, as the body was placed at the start) and exactly one of
+//! `velocity` (`vx_mps`, `vy_mps`, `wz_radps` default 0; held until the next command) or
+//! `displacement` (`dx_m`, `dy_m`, `dtheta_rad` default 0; covered over `execution_s`); an
+//! optional `state` label (letters, digits, `_`, `-`, at most 24) for trajectories. Unknown
+//! fields are refused. The first answer after a `hello` may take `--start-timeout` (default
+//! 60 s), every other `--reply-timeout` (default 5 s); a late, malformed or non-finite answer,
+//! or a program that exits, ends the trial as `controller_error`.
+//!
+//! ```
+//! use cpt_arena::controller::external::protocol::{
+//!     parse_command, to_body_velocity, Bye, Frame, Hello, SamplesMsg,
+//! };
+//! let hello: Hello = serde_json::from_str(r#"{"type":"hello","protocol":1,"simulator":"cpt-arena 0.1.0","arena":"robot-open","body":"robot","trial":0,"seed":8106,"upwind_body_rad":0.0,"sample_period_s":0.1,"control_period_s":0.4,"execution_s":0.4,"displacement_scale":27.7,"adc_bits":10,"adc_reference_v":5.0}"#)?;
+//! assert_eq!((hello.kind.as_str(), hello.protocol), ("hello", 1));
+//! let reset: Hello = serde_json::from_str(r#"{"type":"reset","protocol":1,"simulator":"cpt-arena 0.1.0","arena":"robot-open","body":"robot","trial":1,"seed":377,"upwind_body_rad":0.0,"sample_period_s":0.1,"control_period_s":0.4,"execution_s":0.4,"displacement_scale":27.7,"adc_bits":10,"adc_reference_v":5.0}"#)?;
+//! assert_eq!(reset.trial, 1);
+//! let samples: SamplesMsg = serde_json::from_str(r#"{"type":"samples","t_s":0.8,"samples":[{"t_s":0.5,"volts":0.1220703125,"adc":25},{"t_s":0.6,"volts":0.1220703125,"adc":25},{"t_s":0.7,"volts":0.3173828125,"adc":65},{"t_s":0.8,"volts":0.5126953125,"adc":105}]}"#)?;
+//! assert_eq!(samples.samples[3].adc, 105);
+//! let cmd = parse_command(r#"{"type":"command","frame":"body","velocity":{"vx_mps":0.05,"vy_mps":0.0},"state":"surge"}"#)?;
+//! assert_eq!(cmd.frame, Frame::Body);
+//! let cmd = parse_command(r#"{"type":"command","frame":"wind","displacement":{"dx_m":-0.02,"dy_m":0.004}}"#)?;
+//! // Upwind along the body's +x: a displacement upwind (wind -x) is a forward velocity.
+//! let v = to_body_velocity(&cmd, hello.upwind_body_rad, hello.execution_s)?;
+//! assert!((v.vx_mps - 0.05).abs() < 1e-12 && (v.vy_mps + 0.01).abs() < 1e-12);
+//! let bye: Bye = serde_json::from_str(r#"{"type":"bye"}"#)?;
+//! assert_eq!(bye.kind, "bye");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
