@@ -91,7 +91,10 @@ fn the_upwind_program_runs_one_trial_and_reaches_the_source_upwind() {
     assert!((1.2..1.3).contains(&path), "path {path} m");
     // The program's state labels reach the trajectory.
     let traj = read(&out.join("trajectory.csv"));
-    assert!(traj.lines().skip(2).all(|l| l.ends_with(",upwind")), "{traj}");
+    assert!(
+        traj.lines().skip(2).all(|l| l.ends_with(",upwind")),
+        "{traj}"
+    );
 }
 
 #[test]
@@ -118,7 +121,8 @@ fn a_deterministic_program_gives_the_same_rows_for_any_jobs_and_with_fresh_proce
     // The GP client draws from its seed: the four trials are not all the same.
     let r = rows(&one);
     assert!(
-        r.iter().any(|row| row["path_length_m"] != r[0]["path_length_m"]),
+        r.iter()
+            .any(|row| row["path_length_m"] != r[0]["path_length_m"]),
         "{a}"
     );
 }
@@ -210,9 +214,7 @@ fn the_gp_client_predicts_what_the_built_in_model_predicts() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len(), inputs.len());
-    model
-        .prepare_fast_variance(1e-3, faer::Par::Seq)
-        .unwrap();
+    model.prepare_fast_variance(1e-3, faer::Par::Seq).unwrap();
     let mut scratch = model.scratch();
     for (x, got) in inputs.iter().zip(&lines) {
         let exact = model.predict(x).unwrap();
@@ -223,10 +225,22 @@ fn the_gp_client_predicts_what_the_built_in_model_predicts() {
                 got["std"][o].as_f64().unwrap(),
             );
             let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
-            assert!(rel(m, exact.mean[o]) < 1e-9, "{x:?} mean {m} vs {}", exact.mean[o]);
-            assert!(rel(s, exact.std[o]) < 1e-9, "{x:?} std {s} vs {}", exact.std[o]);
+            assert!(
+                rel(m, exact.mean[o]) < 1e-9,
+                "{x:?} mean {m} vs {}",
+                exact.mean[o]
+            );
+            assert!(
+                rel(s, exact.std[o]) < 1e-9,
+                "{x:?} std {s} vs {}",
+                exact.std[o]
+            );
             assert_eq!(fast.mean[o], exact.mean[o]);
-            assert!(rel(fast.std[o], s) <= 1e-3 + 1e-9, "{x:?} fast std {}", fast.std[o]);
+            assert!(
+                rel(fast.std[o], s) <= 1e-3 + 1e-9,
+                "{x:?} fast std {}",
+                fast.std[o]
+            );
         }
     }
 }
@@ -286,11 +300,7 @@ fn misbehaving_programs_end_their_trials_as_controller_errors_with_the_reason() 
             "    print('hello there', flush=True)",
             "not a JSON object",
         ),
-        (
-            "silent",
-            "    time.sleep(30)",
-            "no answer within 0.5 s",
-        ),
+        ("silent", "    time.sleep(30)", "no answer within 0.5 s"),
         (
             "nan",
             "    print(json.dumps({'type': 'command', 'frame': 'body', 'velocity': {'vx_mps': float('nan'), 'vy_mps': 0.0}}), flush=True)",
@@ -298,7 +308,7 @@ fn misbehaving_programs_end_their_trials_as_controller_errors_with_the_reason() 
         ),
     ];
     for (name, then, reason) in cases {
-        let exec = bad_program(tmp.path(), name, then);
+        let exec = bad_program(tmp.path(), name, &then);
         let dir = tmp.path().join(name);
         let o = batch(&dir, &exec, "2", &["--jobs", "1", "--reply-timeout", "0.5"]);
         assert!(o.status.success(), "{name}: {}", stderr(&o));
@@ -310,7 +320,10 @@ fn misbehaving_programs_end_their_trials_as_controller_errors_with_the_reason() 
             let got = e["reason"].as_str().unwrap();
             assert!(got.contains(reason), "{name}: {got}");
             // Three commands were answered: the fourth tick, at 1.2 s, failed.
-            assert!((e["t_s"].as_f64().unwrap() - 1.2).abs() < 1e-9, "{name}: {e}");
+            assert!(
+                (e["t_s"].as_f64().unwrap() - 1.2).abs() < 1e-9,
+                "{name}: {e}"
+            );
             assert!(
                 e["stderr"].as_str().unwrap().contains("about to misbehave"),
                 "{name}: {e}"

@@ -50,6 +50,8 @@ pub struct Link {
     out: Option<Sender<String>>,
     incoming: Receiver<Incoming>,
     stderr: Option<Arc<Mutex<StderrTail>>>,
+    /// How the program's output ended, when [`Link::unasked`] saw it end.
+    ended: Option<String>,
     /// The program as the user named it (for messages).
     pub label: String,
 }
@@ -201,6 +203,7 @@ impl Link {
             out: Some(out),
             incoming,
             stderr: Some(tail),
+            ended: None,
         })
     }
 
@@ -231,6 +234,7 @@ impl Link {
                         out: Some(out),
                         incoming,
                         stderr: None,
+                        ended: None,
                     });
                 }
                 Err(e) => last = format!("cannot connect to {address}: {e}"),
@@ -249,12 +253,29 @@ impl Link {
             .map_err(|_| "the program closed its input".to_string())
     }
 
+    /// A line the program sent without being asked (before the `samples` it would answer), if
+    /// any: a second command for one tick, or an answer to `hello`.
+    pub fn unasked(&mut self) -> Option<String> {
+        match self.incoming.try_recv() {
+            Ok(Incoming::Line(l)) => Some(l),
+            Ok(Incoming::End(how)) => {
+                // Left for the wait that follows to report.
+                self.ended = Some(how);
+                None
+            }
+            Err(_) => None,
+        }
+    }
+
     /// Waits for the next line until `deadline`, looking at `stop` every 50 ms.
     pub fn recv(
         &self,
         deadline: Instant,
         stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Result<String, RecvError> {
+        if let Some(how) = &self.ended {
+            return Err(RecvError::Closed(how.clone()));
+        }
         loop {
             if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
                 return Err(RecvError::Interrupted);

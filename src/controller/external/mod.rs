@@ -348,7 +348,16 @@ impl Controller for ExternalController {
         } else {
             self.spec.reply_timeout_s
         };
-        let link = self.link.as_ref().expect("a link");
+        let link = self.link.as_mut().expect("a link");
+        if let Some(extra) = link.unasked() {
+            let what = if self.first_reply {
+                "before its first `samples` (hello and reset are not answered)"
+            } else {
+                "more than one line for one `samples`"
+            };
+            let shown = crate::util::excerpt(extra.trim_end());
+            return Err(self.fail(t, format!("the program sent {what}: `{shown}`")));
+        }
         if let Err(e) = link.send(&line) {
             return Err(self.fail(t, e));
         }
