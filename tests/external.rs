@@ -308,7 +308,7 @@ fn misbehaving_programs_end_their_trials_as_controller_errors_with_the_reason() 
         ),
     ];
     for (name, then, reason) in cases {
-        let exec = bad_program(tmp.path(), name, &then);
+        let exec = bad_program(tmp.path(), name, then);
         let dir = tmp.path().join(name);
         let o = batch(&dir, &exec, "2", &["--jobs", "1", "--reply-timeout", "0.5"]);
         assert!(o.status.success(), "{name}: {}", stderr(&o));
