@@ -563,3 +563,97 @@ fn the_gp_client_succeeds_as_often_as_the_built_in_gp() {
     eprintln!("built-in gp {kb}/{nb}, external gp client {ke}/{ne}, z = {z:.2}");
     assert!(z.abs() < 2.576, "built-in {pb} vs external {pe}: z = {z}");
 }
+
+/// Ctrl-C (SIGINT to the simulator alone) during a batch of a slow program: the batch stops
+/// with exit code 130, keeps its finished rows (none a `controller_error`), leaves no program
+/// running, and `--resume` finishes it with the rows of an uninterrupted run.
+#[test]
+fn ctrl_c_stops_a_batch_of_programs_and_leaves_none_behind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let script = tmp.path().join("slow.py");
+    let pids = tmp.path().join("slow.pids");
+    std::fs::write(
+        &script,
+        format!(
+            r#"import json, os, sys, time
+with open({pids:?}, "a") as f:
+    f.write(f"{{os.getpid()}}\n")
+for line in sys.stdin:
+    kind = json.loads(line)["type"]
+    if kind == "samples":
+        time.sleep(0.01)
+        print(json.dumps({{"type": "command", "frame": "wind", "velocity": {{"vx_mps": -0.1, "vy_mps": 0.0}}}}), flush=True)
+    elif kind == "bye":
+        break
+"#
+        ),
+    )
+    .unwrap();
+    let exec = format!("python3 '{}'", script.display());
+    let out = tmp.path().join("b");
+    let mut child = bin()
+        .args(["batch", "--arena", "arenas/robot-open.toml"])
+        .args(["--controller", "external", "--exec", &exec])
+        .args(["--trials", "40", "--jobs", "2", "--seed", "3"])
+        .args(["--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows_path = out.join("trials.jsonl");
+    let count = |p: &Path| std::fs::read_to_string(p).map_or(0, |t| t.lines().count());
+    let t0 = std::time::Instant::now();
+    while count(&rows_path) < 3 && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let kept = rows(&out);
+    assert!(!kept.is_empty() && kept.len() < 40, "{} rows", kept.len());
+    assert!(kept.iter().all(|r| r["outcome"] != "controller_error"));
+    assert_reaped(&pids);
+    // The rest, resumed, gives what one uninterrupted run gives.
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "external",
+        "--exec",
+        &exec,
+        "--trials",
+        "40",
+        "--jobs",
+        "2",
+        "--seed",
+        "3",
+        "--resume",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = tmp.path().join("whole");
+    let o = run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "external",
+        "--exec",
+        &exec,
+        "--trials",
+        "40",
+        "--jobs",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&rows_path), read(&whole.join("trials.jsonl")));
+}
