@@ -26,9 +26,13 @@ const PINNED: [(ControllerKind, usize); 4] = [
 ];
 // Since issue 16's moth (fanned sector, surge held while stimulated; the GP model retrained on
 // it) and the derived displacement scale (20 -> 27.7): GP 0 -> 5, P-Moth 9 -> 4 (200 trials,
-// seed 1: GP 33 %, P-Moth 78.5 %, Casting 0 %, random 1 %).
+// seed 1: GP 33 %, P-Moth 78.5 %, Casting 0 %, random 1 %). Since issue 20's free steps (the
+// chassis integrated without rapier's pipeline far from walls: paths part by a fraction of a
+// millimetre, which flips a few of P-Moth's trials): P-Moth 4 -> 6; on 200 trials of seed 1
+// per controller and arena, old against new, every difference is within sampling noise
+// (P-Moth robot-open 157 -> 154, robot-obstacle 35 -> 26, McNemar one-sided p 0.34 and 0.12).
 const GP: usize = 5;
-const PMOTH: usize = 4;
+const PMOTH: usize = 6;
 const CASTING: usize = 0;
 const RANDOM: usize = 0;
 

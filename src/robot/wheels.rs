@@ -36,7 +36,12 @@ struct Contact {
     /// tan of the angle between `grip` and the body x axis.
     tan_beta: f64,
     inv_mass_grip: f64,
-    inv_mass_free: f64,
+    /// The effective mass along the free direction.
+    mass_free: f64,
+    /// What a unit impulse along `grip` does: the body velocity (x, y) and yaw rate it adds.
+    grip_effect: [f64; 3],
+    /// What a unit impulse along `free` does.
+    free_effect: [f64; 3],
 }
 
 /// The four Mecanum wheels of one robot and their contact with the floor.
@@ -44,7 +49,6 @@ struct Contact {
 pub struct MecanumDrive {
     contacts: [Contact; 4],
     inv_mass: f64,
-    inv_inertia: f64,
     traction_limit_n: f64,
     /// Softness of the traction constraint times dt: slip_scale / (mu N).
     traction_compliance: f64,
@@ -83,6 +87,7 @@ impl MecanumDrive {
             let (rx, ry) = (x - com[0], y - com[1]);
             let arm = |d: [f64; 2]| rx * d[1] - ry * d[0];
             let inv_m = |d: [f64; 2]| 1.0 / mass_kg + arm(d).powi(2) / inertia_kgm2;
+            let effect = |d: [f64; 2]| [d[0] / mass_kg, d[1] / mass_kg, arm(d) / inertia_kgm2];
             Contact {
                 x_m: x,
                 y_m: y,
@@ -93,7 +98,9 @@ impl MecanumDrive {
                 free,
                 tan_beta: beta.tan(),
                 inv_mass_grip: inv_m(grip),
-                inv_mass_free: inv_m(free),
+                mass_free: 1.0 / inv_m(free),
+                grip_effect: effect(grip),
+                free_effect: effect(free),
             }
         });
         let normal_n = mass_kg * G_MPS2 / 4.0;
@@ -101,7 +108,6 @@ impl MecanumDrive {
         MecanumDrive {
             contacts,
             inv_mass: 1.0 / mass_kg,
-            inv_inertia: 1.0 / inertia_kgm2,
             traction_limit_n,
             traction_compliance: params.slip_velocity_scale_mps / traction_limit_n,
             rolling_limit_n: params.rolling_resistance * normal_n,
@@ -159,32 +165,42 @@ impl MecanumDrive {
         let rolling_max = self.rolling_limit_n * dt_s;
         let mut grip_impulse = [0.0f64; 4];
         let mut free_impulse = [0.0f64; 4];
-        let contact_velocity = |v: &[f64; 2], wz: f64, c: &Contact, w: f64| {
-            // Chassis velocity at the wheel minus the wheel's rolling velocity (along body x).
-            [v[0] - wz * c.ry_m - c.radius_m * w, v[1] + wz * c.rx_m]
-        };
+        // Per wheel, once a step: the soft constraint's effective mass and the rollers' rim speed.
+        let grip_mass: [f64; 4] =
+            std::array::from_fn(|i| 1.0 / (self.contacts[i].inv_mass_grip + gamma));
+        let rim: [f64; 4] = std::array::from_fn(|i| self.contacts[i].radius_m * wheel_rad_s[i]);
+        let (mut vx, mut vy, mut w) = (v[0], v[1], *wz);
         for _ in 0..SOLVER_ITERATIONS {
             for i in 0..4 {
                 let c = &self.contacts[i];
+                // Chassis velocity at the wheel minus the wheel's rolling velocity (body x).
+                let (rel_x, rel_y) = (vx - w * c.ry_m - rim[i], vy + w * c.rx_m);
                 // Traction along the roller axle: soft constraint slip + gamma * lambda = 0.
-                let rel = contact_velocity(v, *wz, c, wheel_rad_s[i]);
-                let slip = rel[0] * c.grip[0] + rel[1] * c.grip[1];
-                let delta = -(slip + gamma * grip_impulse[i]) / (c.inv_mass_grip + gamma);
+                let slip = rel_x * c.grip[0] + rel_y * c.grip[1];
+                let delta = -(slip + gamma * grip_impulse[i]) * grip_mass[i];
                 let total = (grip_impulse[i] + delta).clamp(-traction_max, traction_max);
                 let d = total - grip_impulse[i];
                 grip_impulse[i] = total;
-                self.apply(v, wz, c, c.grip, d);
+                vx += c.grip_effect[0] * d;
+                vy += c.grip_effect[1] * d;
+                w += c.grip_effect[2] * d;
 
-                // Rolling resistance along the free direction: a hard constraint with a small limit.
-                let rel = contact_velocity(v, *wz, c, wheel_rad_s[i]);
-                let spin = rel[0] * c.free[0] + rel[1] * c.free[1];
-                let delta = -spin / c.inv_mass_free;
+                // Rolling resistance along the free direction: a hard constraint, a small limit.
+                let (rel_x, rel_y) = (vx - w * c.ry_m - rim[i], vy + w * c.rx_m);
+                let spin = rel_x * c.free[0] + rel_y * c.free[1];
+                let delta = -spin * c.mass_free;
                 let total = (free_impulse[i] + delta).clamp(-rolling_max, rolling_max);
                 let d = total - free_impulse[i];
                 free_impulse[i] = total;
-                self.apply(v, wz, c, c.free, d);
+                vx += c.free_effect[0] * d;
+                vy += c.free_effect[1] * d;
+                w += c.free_effect[2] * d;
             }
         }
+        (v[0], v[1], *wz) = (vx, vy, w);
+        let contact_velocity = |v: &[f64; 2], wz: f64, c: &Contact, w: f64| {
+            [v[0] - wz * c.ry_m - c.radius_m * w, v[1] + wz * c.rx_m]
+        };
         let mut report = ContactReport::default();
         for i in 0..4 {
             let c = &self.contacts[i];
@@ -194,13 +210,6 @@ impl MecanumDrive {
             report.saturated[i] = grip_impulse[i].abs() >= traction_max * (1.0 - 1e-9);
         }
         report
-    }
-
-    #[inline]
-    fn apply(&self, v: &mut [f64; 2], wz: &mut f64, c: &Contact, d: [f64; 2], impulse: f64) {
-        v[0] += d[0] * impulse * self.inv_mass;
-        v[1] += d[1] * impulse * self.inv_mass;
-        *wz += (c.rx_m * d[1] - c.ry_m * d[0]) * impulse * self.inv_inertia;
     }
 
     /// The highest acceleration friction allows straight ahead, (mu cos a + c_rr sin a) g for

@@ -5,6 +5,15 @@
 //! level ([`crate::robot::MecanumDrive::solve_contacts`]); rapier integrates the body and resolves
 //! its collisions with walls and obstacles. Floor traction does not exist in a top-down rapier
 //! world, which is why the wheels are solved here rather than by rapier.
+//!
+//! **Free steps.** Far from every wall and obstacle rapier has nothing to solve: no contact can
+//! start within the step, so its step only integrates the body's velocity. There the world
+//! integrates the body itself, exactly as rapier's integrator does (rotation about the centre of
+//! mass, then the centre of mass moved by its velocity), and skips rapier's pipeline (broad and
+//! narrow phase, solver, CCD). A step is free when the footprint's distance to the nearest
+//! static collider, less a bound on how far any point of it can move in the step, stays above
+//! [`FREE_MARGIN_M`]; the distance is measured with parry when the bound has used it up.
+//! [`World::set_free_steps`] turns it off (every step through rapier, for comparisons).
 use rapier2d::parry::query;
 use rapier2d::parry::shape::SharedShape;
 use rapier2d::prelude::*;
@@ -40,10 +49,25 @@ pub enum WorldError {
     BadFootprint,
 }
 
+/// How close (m) the footprint may come to a wall or an obstacle, beyond the farthest it can
+/// travel in the step, before the world steps through rapier's whole pipeline again. Within
+/// its prediction distance (20 mm) rapier keeps speculative contacts, but they push only when
+/// the body would close the gap within the step; the margin is a cushion beyond that.
+pub const FREE_MARGIN_M: f64 = 0.005;
+
 /// The world of one trial. Plain data; [`World::step`] advances it by one physics step.
 pub struct World {
     physics: PhysicsWorld,
     body: RigidBodyHandle,
+    /// The footprint and every static collider (pose, shape), for the free-step test.
+    footprint: SharedShape,
+    statics: Vec<(Pose, SharedShape)>,
+    /// The largest distance from the centre of mass to the footprint's points, m.
+    reach_m: f64,
+    /// A lower bound on the footprint's distance to the statics now, m (None: unknown).
+    clearance_m: Option<f64>,
+    free_steps_enabled: bool,
+    free_steps: u64,
     drive: MecanumDrive,
     feedforward: Feedforward,
     motor_params: MotorParams,
@@ -142,9 +166,18 @@ impl World {
                 });
             }
         }
+        let shapes: Vec<(Pose, SharedShape)> = statics
+            .iter()
+            .map(|(_, c)| (*c.position(), c.shared_shape().clone()))
+            .collect();
         for (_, c) in statics {
             physics.insert_collider(c, None);
         }
+        let reach_m = g
+            .footprint_m
+            .iter()
+            .map(|p| (p[0] - g.com_m[0]).hypot(p[1] - g.com_m[1]))
+            .fold(0.0, f64::max);
 
         let mass = MassProperties::new(
             Vector::new(g.com_m[0] as f32, g.com_m[1] as f32),
@@ -157,7 +190,7 @@ impl World {
             .ccd_enabled(true)
             .can_sleep(false)
             .build();
-        let collider = ColliderBuilder::new(footprint)
+        let collider = ColliderBuilder::new(footprint.clone())
             .density(0.0)
             .friction(0.3)
             .restitution(0.0)
@@ -168,6 +201,12 @@ impl World {
         Ok(World {
             physics,
             body,
+            footprint,
+            statics: shapes,
+            reach_m,
+            clearance_m: None,
+            free_steps_enabled: true,
+            free_steps: 0,
             drive: robot.drive(),
             feedforward: robot.feedforward(),
             motor_alpha: 1.0 - (-dt_s / motor_params.tau_s).exp(),
@@ -224,7 +263,12 @@ impl World {
         let wheels = self.motors.map(|m| m.speed_rad_s);
         let rb = &mut self.physics.bodies[self.body];
         let lin = rb.linvel();
-        let rot = Rot2::new(f64::from(rb.rotation().angle()));
+        // The body's rotation as rapier keeps it (cos, sin), without an atan2 and a sin_cos.
+        let r = rb.rotation();
+        let rot = Rot2 {
+            cos: f64::from(r.re),
+            sin: f64::from(r.im),
+        };
         let (bx, by) = rot.to_local(f64::from(lin.x), f64::from(lin.y));
         let mut v = [bx, by];
         let mut wz = f64::from(rb.angvel());
@@ -238,8 +282,63 @@ impl World {
         for (acc, s) in self.abs_slip_sum.iter_mut().zip(self.last_contact.slip_mps) {
             *acc += s.abs();
         }
-        self.physics.step();
+        // How far any point of the footprint can move in this step.
+        let travel = (v[0].hypot(v[1]) + wz.abs() * self.reach_m) * self.dt_s;
+        if self.free_steps_enabled && self.is_free(travel) {
+            let rb = &mut self.physics.bodies[self.body];
+            let next =
+                rb.vels()
+                    .integrate(self.dt_s as f32, rb.position(), &rb.local_center_of_mass());
+            rb.set_position(next, false);
+            self.free_steps += 1;
+        } else {
+            self.physics.step();
+            self.clearance_m = None;
+        }
         self.steps += 1;
+    }
+
+    /// Whether the footprint stays more than [`FREE_MARGIN_M`] from every static collider while
+    /// it moves at most `travel` m; keeps the lower bound on the clearance up to date.
+    fn is_free(&mut self, travel: f64) -> bool {
+        if self.statics.is_empty() {
+            return true;
+        }
+        let clear = |c: f64| c - travel > FREE_MARGIN_M;
+        if let Some(c) = self.clearance_m
+            && clear(c)
+        {
+            self.clearance_m = Some(c - travel);
+            return true;
+        }
+        let pose = *self.physics.bodies[self.body].position();
+        let c = self
+            .statics
+            .iter()
+            .map(|(p, s)| {
+                query::distance(&pose, &*self.footprint, p, &**s).map_or(0.0, |d| d.distance)
+            })
+            .fold(f32::INFINITY, f32::min);
+        // parry works in f32: a millimetre off the true distance is well inside the margin.
+        let c = f64::from(c);
+        if clear(c) {
+            self.clearance_m = Some(c - travel);
+            true
+        } else {
+            self.clearance_m = None;
+            false
+        }
+    }
+
+    /// Whether far from walls and obstacles the world integrates the body itself (the
+    /// default, see the module's documentation) rather than through rapier's whole pipeline.
+    pub fn set_free_steps(&mut self, enabled: bool) {
+        self.free_steps_enabled = enabled;
+    }
+
+    /// The steps taken without rapier's pipeline (free steps) so far.
+    pub fn free_steps(&self) -> u64 {
+        self.free_steps
     }
 
     /// Physics steps taken so far.

@@ -239,3 +239,54 @@ fn calibration_of_a_robot_that_cannot_move_has_no_dead_band() {
     let json = serde_json::to_value(&cal).unwrap();
     assert!(json["deadband_pwm"].is_null());
 }
+
+#[test]
+fn free_steps_move_the_body_as_rapier_does_far_from_walls() {
+    let floor = free_floor(20.0, 0.005);
+    let r = robot();
+    let run = |free: bool| {
+        let mut w = World::new(&floor, &r, origin()).unwrap();
+        w.set_free_steps(free);
+        // A curve: forward, sideways and turning at once, then a change of command.
+        w.command(BodyVelocity::new(0.15, 0.05, 0.6));
+        for k in 0..600 {
+            if k == 300 {
+                w.command(BodyVelocity::new(-0.05, 0.12, -0.4));
+            }
+            w.step();
+        }
+        (w.pose(), w.free_steps())
+    };
+    let (rapier, none) = run(false);
+    let (free, all) = run(true);
+    assert_eq!((none, all), (0, 600));
+    // The same velocities integrated: rapier's solver linearises the rotation within its
+    // substeps, the free step turns exactly, so the paths part by a fraction of a millimetre
+    // over 3 s (measured: 0.3 mm of 0.25 m).
+    let d = (rapier.x_m - free.x_m).hypot(rapier.y_m - free.y_m);
+    assert!(d < 1e-3, "{rapier:?} vs {free:?}: {d} m apart");
+    assert!((rapier.heading_rad - free.heading_rad).abs() < 1e-4);
+    // It went somewhere: the comparison is not of two bodies standing still.
+    assert!(free.x_m.hypot(free.y_m) > 0.2, "{free:?}");
+}
+
+#[test]
+fn near_a_wall_every_step_goes_through_rapier() {
+    let a = walled_arena(0.005, false);
+    let mut w = World::new(&a, &robot(), a.starts[0]).unwrap();
+    w.command(BodyVelocity::new(0.3, 0.0, 0.0));
+    let steps = a.steps.physics_steps_in(8.0);
+    for _ in 0..steps {
+        w.step();
+    }
+    // Free while far from the walls, then through rapier along the wall it pushes against.
+    let free = w.free_steps();
+    assert!(free > 0 && free < steps, "{free} free of {steps}");
+    let front = robot()
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    assert!((w.pose().x_m + front - 1.0).abs() < 0.01, "{:?}", w.pose());
+}

@@ -1,0 +1,151 @@
+//! Full-length trials: closed-loop simulated seconds per wall second per core when trials run
+//! their whole 300 s (issue 20), with the world's free steps (rapier's pipeline skipped far
+//! from walls and obstacles) and, in the same run, with every step through rapier (the figure
+//! before free steps). Single thread, the same trials (seeds) both ways.
+//!
+//! The cases: the random walk in robot-open walled in (a room it cannot leave, so nearly every
+//! trial times out at 300 s, touching the walls now and then), and P-Moth in robot-open with
+//! no emission (clean air: it loops in place until the time limit).
+//!
+//! Run: `cargo bench --bench full_trials [TRIALS] [WORD]` (default 6 trials per case and mode;
+//! WORD keeps the cases and modes whose name contains it, e.g. `random` or `free`).
+use std::path::Path;
+use std::time::Instant;
+
+use cpt_arena::arena::Arena;
+use cpt_arena::controller::{Controller, ControllerKind};
+use cpt_arena::experiment::trial_seeds;
+use cpt_arena::plume::Plume;
+use cpt_arena::robot::Robot;
+use cpt_arena::sensor::Mics5524;
+use cpt_arena::sim::{Body, Clocks, Driver, Odour, Rules, run_agent};
+use cpt_arena::trial::{controller_stream, environment_streams, wheel_factors};
+use cpt_arena::world::World;
+
+/// One trial through the stepping core as `run_trial` runs it, the world's free steps on or
+/// off. Returns (simulated s, free steps, all steps).
+fn trial(
+    arena: &Arena,
+    robot: &Robot,
+    kind: ControllerKind,
+    index: u64,
+    free: bool,
+) -> (f64, u64, u64) {
+    let seeds = trial_seeds(1, index);
+    let start = arena.starts[0];
+    let mut world = World::new(arena, robot, start).unwrap();
+    world.set_free_steps(free);
+    world.set_wheel_factors(wheel_factors(
+        robot.params.motor.wheel_spread,
+        seeds.environment,
+    ));
+    let mut body = Body::Robot(Box::new(world));
+    let (plume_rng, noise) = environment_streams(seeds.environment);
+    let mut plume = Plume::new(arena, plume_rng);
+    let mut controller: Box<dyn Controller> = kind.make(None).unwrap();
+    let setup = cpt_arena::controller::ControllerSetup {
+        control_period_s: arena.steps.control_s,
+        sensor_period_s: arena.steps.sensor_s,
+        upwind_body_rad: arena.wind.direction_rad + std::f64::consts::PI - start.heading_rad,
+        displacement_scale: robot.params.displacement_scale,
+        pace: cpt_arena::controller::Pace::PerControlPeriod,
+    };
+    let driver = Driver::Controller {
+        controller: controller.as_mut(),
+        setup,
+        rng: controller_stream(seeds.controller),
+        odour: Odour::Live {
+            sensor: Mics5524::new(robot.params.sensor.clone()),
+            noise,
+        },
+    };
+    let clocks = Clocks::of_arena(arena);
+    let end = run_agent(
+        arena,
+        Some(&mut plume),
+        &clocks,
+        &Rules::ROBOT,
+        &mut body,
+        driver,
+        &mut [],
+    );
+    let Body::Robot(world) = &body else {
+        unreachable!()
+    };
+    (end.end_time_s, world.free_steps(), end.steps)
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("arenas/robot-open.toml")).unwrap();
+    let walled = Arena::from_toml_str(
+        &text.replace("boundary = \"open\"", "boundary = \"walls\""),
+        "robot-open-walled.toml",
+    )
+    .unwrap();
+    let blank = Arena::from_toml_str(
+        &text.replace("amount_ppm_m3 = 0.006", "amount_ppm_m3 = 0.0"),
+        "robot-open-blank.toml",
+    )
+    .unwrap();
+    let robot = Robot::load(root.join("robots/mecanum.urdf")).unwrap();
+    let trials: u64 = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(6);
+    let word: Option<String> = std::env::args()
+        .skip(1)
+        .find(|a| a.parse::<u64>().is_err() && !a.starts_with('-'));
+    let keep = |name: &str| word.as_ref().is_none_or(|w| name.contains(w.as_str()));
+    println!("full-length trials, {trials} per case and mode, one thread");
+    println!(
+        "case                           mode               simulated s  wall s  sim-s per wall-s  free steps"
+    );
+    for (name, arena, kind) in [
+        (
+            "random, robot-open walled in",
+            &walled,
+            ControllerKind::Random,
+        ),
+        (
+            "pmoth, robot-open, no emission",
+            &blank,
+            ControllerKind::Pmoth,
+        ),
+    ] {
+        let mut rates = [0.0; 2];
+        for (m, free) in [(0, false), (1, true)] {
+            let mode = if free {
+                "free steps"
+            } else {
+                "rapier every step"
+            };
+            if !keep(name) && !keep(mode) {
+                continue;
+            }
+            let t0 = Instant::now();
+            let (mut sim, mut free_n, mut all) = (0.0, 0, 0);
+            for i in 0..trials {
+                let (s, f, a) = trial(arena, &robot, kind, i, free);
+                sim += s;
+                free_n += f;
+                all += a;
+            }
+            let wall = t0.elapsed().as_secs_f64();
+            rates[m] = sim / wall;
+            let mode = if free {
+                "free steps"
+            } else {
+                "rapier every step"
+            };
+            println!(
+                "{name:<30} {mode:<17}  {sim:>9.0}  {wall:>6.2}  {:>16.0}  {:>5.1} %",
+                sim / wall,
+                100.0 * free_n as f64 / all as f64
+            );
+        }
+        if rates.iter().all(|r| *r > 0.0) {
+            println!("{name:<30} speed-up {:.2}x", rates[1] / rates[0]);
+        }
+    }
+}
