@@ -1,7 +1,9 @@
 //! The transport to an external controller program: a child process spoken to over its
-//! stdin/stdout (`--exec`), or a TCP connection (`--connect`). Reading and writing run on
-//! threads of their own, so a silent program, a full pipe or a program that never reads can
-//! only make a reply late (the caller's timeout), never hang the simulation. A child's stderr is
+//! stdin/stdout (`--exec`), or a TCP connection (`--connect`). Reading runs on a thread of its
+//! own, so a silent program can only make a reply late (the caller's timeout), never hang the
+//! simulation. Writing is direct: in lockstep at most one message waits unread (the simulator
+//! sends the next only after the answer), far below a pipe's buffer, so a write cannot block
+//! on a program that stopped reading; a socket has a write timeout besides. A child's stderr is
 //! kept (its last lines) for the trial's row; the child is killed and reaped when the link is
 //! dropped.
 use std::collections::VecDeque;
@@ -47,7 +49,7 @@ struct StderrTail {
 /// A live connection to a program.
 pub struct Link {
     child: Option<Child>,
-    out: Option<Sender<String>>,
+    out: Option<Box<dyn Write + Send>>,
     incoming: Receiver<Incoming>,
     stderr: Option<Arc<Mutex<StderrTail>>>,
     /// How the program's output ended, when [`Link::unasked`] saw it end.
@@ -151,15 +153,6 @@ fn read_lines(r: impl Read, tx: Sender<Incoming>, what: &'static str) {
     }
 }
 
-/// Writes the lines it is sent to `w` until the channel closes or a write fails.
-fn write_lines(mut w: impl Write, rx: Receiver<String>) {
-    for line in rx {
-        if w.write_all(line.as_bytes()).is_err() || w.flush().is_err() {
-            return;
-        }
-    }
-}
-
 impl Link {
     /// Starts `command` (split into words by [`split_command`], no shell) with piped
     /// stdin/stdout/stderr.
@@ -182,8 +175,6 @@ impl Link {
         );
         let (in_tx, incoming) = mpsc::channel();
         std::thread::spawn(move || read_lines(stdout, in_tx, "stdout"));
-        let (out, out_rx) = mpsc::channel::<String>();
-        std::thread::spawn(move || write_lines(stdin, out_rx));
         let tail = Arc::new(Mutex::new(StderrTail::default()));
         let t = tail.clone();
         std::thread::spawn(move || {
@@ -200,7 +191,7 @@ impl Link {
         Ok(Link {
             label: format!("`{command}` (pid {})", child.id()),
             child: Some(child),
-            out: Some(out),
+            out: Some(Box::new(stdin)),
             incoming,
             stderr: Some(tail),
             ended: None,
@@ -226,12 +217,11 @@ impl Link {
                         .map_err(|e| format!("cannot use the connection to {address}: {e}"))?;
                     let (in_tx, incoming) = mpsc::channel();
                     std::thread::spawn(move || read_lines(reader, in_tx, "connection"));
-                    let (out, out_rx) = mpsc::channel::<String>();
-                    std::thread::spawn(move || write_lines(stream, out_rx));
+                    let _ = stream.set_write_timeout(Some(timeout));
                     return Ok(Link {
                         label: address.to_string(),
                         child: None,
-                        out: Some(out),
+                        out: Some(Box::new(stream)),
                         incoming,
                         stderr: None,
                         ended: None,
@@ -243,14 +233,18 @@ impl Link {
         Err(last)
     }
 
-    /// Queues one line (a newline is added) for the program.
+    /// Writes one line (a newline is added) to the program.
     ///
     /// # Errors
-    /// When the writer has stopped (the program closed its input).
-    pub fn send(&self, line: &str) -> Result<(), String> {
-        let out = self.out.as_ref().ok_or("the link is closed")?;
-        out.send(format!("{line}\n"))
-            .map_err(|_| "the program closed its input".to_string())
+    /// When the write fails (the program closed its input or exited).
+    pub fn send(&mut self, line: &str) -> Result<(), String> {
+        let out = self.out.as_mut().ok_or("the link is closed")?;
+        let mut bytes = Vec::with_capacity(line.len() + 1);
+        bytes.extend_from_slice(line.as_bytes());
+        bytes.push(b'\n');
+        out.write_all(&bytes)
+            .and_then(|()| out.flush())
+            .map_err(|e| format!("the program closed its input ({e})"))
     }
 
     /// A line the program sent without being asked (before the `samples` it would answer), if
@@ -340,7 +334,7 @@ impl Link {
         if let Some(l) = line {
             let _ = self.send(l);
         }
-        // Dropping the sender ends the writer thread, which closes the pipe (EOF).
+        // Dropping the writer closes the pipe: the program reads the end of its input.
         self.out = None;
         if let Some(mut child) = self.child.take() {
             let t0 = Instant::now();

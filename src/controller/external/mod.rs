@@ -294,7 +294,7 @@ impl Controller for ExternalController {
             adc_bits: self.context.adc_bits,
             adc_reference_v: self.context.adc_reference_v,
         };
-        let link = self.link.as_ref().expect("a link");
+        let link = self.link.as_mut().expect("a link");
         link.mark_stderr();
         let line = serde_json::to_string(&hello).expect("a hello serialises");
         if let Err(e) = link.send(&line) {
