@@ -20,6 +20,7 @@ fn main() -> anyhow::Result<()> {
             x_max_m: 0.6,
             y_min_m: -0.2,
             y_max_m: 1.8,
+            polygon_m: None,
             boundary: Boundary::Walls,
             wall_thickness_m: 0.05,
         },

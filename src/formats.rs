@@ -272,7 +272,8 @@
 //! What `cpt-arena view` replays, and what its pages inline (`view.html`,
 //! `view-trials/trial-NNNNNN.html`). One compact JSON object, `"format": "cpt-arena-replay"`,
 //! `"version": 1` (a newer version is refused): `arena` (`field_m` = x_min, x_max, y_min,
-//! y_max; `boundary`; `source_m`; `success_radius_m`; `wind_direction_rad`; `obstacles` as in
+//! y_max, the bounding box when `polygon_m`, the outline of a turned or polygon field, is
+//! given; `boundary`; `source_m`; `success_radius_m`; `wind_direction_rad`; `obstacles` as in
 //! the arena file; `time_limit_s`), `body` (its footprint and sensor inlet in the body frame,
 //! mm; the point agent's `radius_mm`), `trial` (controller, index, seeds, outcome, times), the
 //! controller's `states` (labels), then columns: `samples` (every sensor sample: `t_ms`, `x_mm`,

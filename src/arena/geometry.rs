@@ -97,11 +97,21 @@ impl Obstacle {
         self.signed_distance(x, y) < 0.0
     }
 
-    /// The same obstacle rotated by `angle_rad` about (ox, oy).
+    /// The same obstacle rotated by `angle_rad` about (ox, oy), its centre rounded to 1e-12 m
+    /// (so that quarter turns give clean files).
     pub fn rotated_about(&self, ox: f64, oy: f64, angle_rad: f64) -> Obstacle {
+        let clean = |v: f64| (v * 1e12).round() / 1e12;
+        self.moved(ox, oy, angle_rad, clean)
+    }
+
+    /// The same obstacle turned by `angle_rad` about (ox, oy), unrounded.
+    pub fn turned_about(&self, ox: f64, oy: f64, angle_rad: f64) -> Obstacle {
+        self.moved(ox, oy, angle_rad, |v| v)
+    }
+
+    fn moved(&self, ox: f64, oy: f64, angle_rad: f64, clean: impl Fn(f64) -> f64) -> Obstacle {
         let r = Rot2::new(angle_rad);
         let rot = |x: f64, y: f64| {
-            let clean = |v: f64| (v * 1e12).round() / 1e12;
             let (x, y) = r.to_world_at(ox, oy, x - ox, y - oy);
             (clean(x), clean(y))
         };

@@ -9,69 +9,17 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 mod error;
+mod field;
 mod geometry;
 mod plume;
 
 pub use crate::motion::Pose2;
 pub use crate::sensor::SensorArrayConfig;
 pub use error::ArenaError;
+pub(crate) use field::polygon_contains;
+pub use field::{Boundary, DEFAULT_WALL_THICKNESS_M, Edge, Field, MAX_POLYGON_VERTICES};
 pub use geometry::Obstacle;
 pub use plume::PlumeConfig;
-
-/// How the field's edge behaves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Boundary {
-    /// Rigid walls (static rapier colliders) just outside the field; the flow does not cross them.
-    Walls,
-    /// No walls: leaving the field ends a trial as a failure.
-    Open,
-}
-
-/// The rectangular field, in metres, in the world frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Field {
-    /// Left edge (smallest x), m.
-    pub x_min_m: f64,
-    /// Right edge (largest x), m; must exceed `x_min_m`.
-    pub x_max_m: f64,
-    /// Bottom edge (smallest y), m.
-    pub y_min_m: f64,
-    /// Top edge (largest y), m; must exceed `y_min_m`.
-    pub y_max_m: f64,
-    /// Walls or an open edge.
-    pub boundary: Boundary,
-    /// Thickness of the wall colliders placed outside the field (walls only).
-    #[serde(default = "default_wall_thickness")]
-    pub wall_thickness_m: f64,
-}
-
-fn default_wall_thickness() -> f64 {
-    0.05
-}
-
-impl Field {
-    /// Extent along x, m.
-    pub fn width_m(&self) -> f64 {
-        self.x_max_m - self.x_min_m
-    }
-    /// Extent along y, m.
-    pub fn height_m(&self) -> f64 {
-        self.y_max_m - self.y_min_m
-    }
-    /// True when (x, y) lies in the closed rectangle.
-    pub fn contains(&self, x: f64, y: f64) -> bool {
-        x >= self.x_min_m && x <= self.x_max_m && y >= self.y_min_m && y <= self.y_max_m
-    }
-    /// Centre of the rectangle (x, y), m.
-    pub fn centre(&self) -> (f64, f64) {
-        (
-            0.5 * (self.x_min_m + self.x_max_m),
-            0.5 * (self.y_min_m + self.y_max_m),
-        )
-    }
-}
 
 /// The odour source (the tip of the glass tube), in metres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -185,7 +133,7 @@ pub struct Arena {
     /// Free text describing the arena (optional in the file).
     #[serde(default)]
     pub description: String,
-    /// The rectangular field and its boundary (`[field]`).
+    /// The field (a rectangle, turned or not, or a polygon) and its boundary (`[field]`).
     pub field: Field,
     /// The odour source (`[source]`).
     pub source: Source,
@@ -278,6 +226,11 @@ impl Arena {
 
         crate::util::check_name(&self.name).map_err(|problem| bad("name", problem))?;
         let f = &self.field;
+        // A polygon's outline first: its box is derived from it, so the box's messages would
+        // name keys the file does not have.
+        f.validate_polygon()
+            .map_err(|(field, problem)| bad(&field, problem))?;
+        let polygon = !f.is_rectangle();
         for (name, v) in [
             ("field.x_min_m", f.x_min_m),
             ("field.x_max_m", f.x_max_m),
@@ -306,11 +259,20 @@ impl Arena {
         }
         if f.width_m() > 1.0e3 || f.height_m() > 1.0e3 {
             return Err(bad(
-                "field",
+                if polygon { "field.polygon_m" } else { "field" },
                 format!(
                     "{} x {} m is larger than this simulator supports (1 km)",
                     f.width_m(),
                     f.height_m()
+                ),
+            ));
+        }
+        if polygon && f.area_m2() < 1e-6 {
+            return Err(bad(
+                "field.polygon_m",
+                format!(
+                    "encloses {} m^2: the field has no area (are the vertices in metres?)",
+                    f.area_m2()
                 ),
             ));
         }
@@ -322,8 +284,10 @@ impl Arena {
             return Err(bad(
                 "source",
                 format!(
-                    "({}, {}) lies outside the field",
-                    self.source.x_m, self.source.y_m
+                    "({}, {}) lies outside the field{}",
+                    self.source.x_m,
+                    self.source.y_m,
+                    outside_hint(f)
                 ),
             ));
         }
@@ -338,7 +302,12 @@ impl Arena {
             if !f.contains(s.x_m, s.y_m) {
                 return Err(bad(
                     &format!("start[{i}]"),
-                    format!("({}, {}) lies outside the field", s.x_m, s.y_m),
+                    format!(
+                        "({}, {}) lies outside the field{}",
+                        s.x_m,
+                        s.y_m,
+                        outside_hint(f)
+                    ),
                 ));
             }
         }
@@ -396,7 +365,10 @@ impl Arena {
             if !f.contains(cx, cy) {
                 return Err(bad(
                     &format!("obstacle[{i}]"),
-                    format!("its centre ({cx}, {cy}) lies outside the field"),
+                    format!(
+                        "its centre ({cx}, {cy}) lies outside the field{}",
+                        outside_hint(f)
+                    ),
                 ));
             }
             if o.contains(self.source.x_m, self.source.y_m) {
@@ -496,12 +468,11 @@ impl Arena {
         (x - self.source.x_m).hypot(y - self.source.y_m)
     }
 
-    /// Time the mean flow takes to cross the field along its diagonal, s (the wind speed taken
+    /// Time the mean flow takes to cross the field along its diameter (a rectangle's diagonal), s (the wind speed taken
     /// as at least 0.05 m/s): how long a plume needs to fill the field, and so the sizing of the
     /// filament store and of a plume's settling time.
     pub fn crossing_time_s(&self) -> f64 {
-        let f = &self.field;
-        f.width_m().hypot(f.height_m()) / self.wind.speed_mps.max(0.05)
+        self.field.diameter_m() / self.wind.speed_mps.max(0.05)
     }
 
     /// The arena rotated by `angle_rad` about the source: field corners, fan, starts and obstacles
@@ -549,6 +520,60 @@ impl Arena {
         out.name = format!("{}-rot{:.0}", self.name, angle_rad.to_degrees());
         out.origin = None;
         out
+    }
+}
+
+impl Arena {
+    /// The arena turned by `angle_rad` (counter-clockwise) about its source: the field's outline,
+    /// the fan, the starts (positions and headings) and the obstacles turn together, so every
+    /// distance and every angle to the flow is kept. Unlike [`Arena::rotated_about_source`] the
+    /// field keeps its shape and area: it becomes a polygon field (the turned outline). The
+    /// wind tunnel's sensor array, laid on the tunnel's own axes, is dropped.
+    pub fn turned_about_source(&self, angle_rad: f64) -> Arena {
+        let r = crate::motion::Rot2::new(angle_rad);
+        let (ox, oy) = (self.source.x_m, self.source.y_m);
+        let turn = |x: f64, y: f64| r.to_world_at(ox, oy, x - ox, y - oy);
+        let mut out = self.clone();
+        let outline: Vec<[f64; 2]> = self
+            .field
+            .vertices()
+            .into_iter()
+            .map(|[x, y]| {
+                let (x, y) = turn(x, y);
+                [x, y]
+            })
+            .collect();
+        out.field = Field {
+            wall_thickness_m: self.field.wall_thickness_m,
+            ..Field::polygon(outline, self.field.boundary)
+        };
+        out.wind.direction_rad = self.wind.direction_rad + angle_rad;
+        for p in &mut out.starts {
+            let (x, y) = turn(p.x_m, p.y_m);
+            *p = Pose2 {
+                x_m: x,
+                y_m: y,
+                heading_rad: p.heading_rad + angle_rad,
+            };
+        }
+        for o in &mut out.obstacles {
+            *o = o.turned_about(ox, oy, angle_rad);
+        }
+        out.sensor_array = None;
+        out.name = format!("{}-turned{:.0}", self.name, angle_rad.to_degrees());
+        out.origin = None;
+        out
+    }
+}
+
+/// For a turned or polygon field, a reminder of what "the field" is in the message.
+fn outside_hint(f: &Field) -> String {
+    if f.is_rectangle() {
+        String::new()
+    } else {
+        let v = f.vertices();
+        let list: Vec<String> = v.iter().map(|p| format!("({}, {})", p[0], p[1])).collect();
+        format!(" (the polygon {})", list.join(", "))
     }
 }
 

@@ -154,3 +154,183 @@ fn rotation_turns_everything_together() {
     let (ox, oy) = r.obstacles[0].centre();
     assert!(ox.abs() < 1e-9 && (oy - 0.75).abs() < 1e-9);
 }
+
+/// robot-open's text with its `[field]` table replaced by `field`.
+fn with_field(field: &str) -> String {
+    let text = robot_open_text();
+    let start = text.find("[field]").unwrap();
+    let end = text.find("[source]").unwrap();
+    format!("{}{field}\n{}", &text[..start], &text[end..])
+}
+
+#[test]
+fn a_polygon_field_loads_and_contains_what_it_encloses() {
+    // robot-open's rectangle as a pentagon with the upwind corners cut off.
+    let a = Arena::from_toml_str(
+        &with_field(
+            "[field]\npolygon_m = [[0.0, -0.675], [1.65, -0.675], [1.65, 0.675], [0.0, 0.675], [-0.15, 0.0]]\nboundary = \"walls\"",
+        ),
+        "pentagon.toml",
+    )
+    .unwrap();
+    let f = &a.field;
+    assert!(!f.is_rectangle());
+    assert_eq!(
+        (f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m),
+        (-0.15, 1.65, -0.675, 0.675)
+    );
+    assert!(
+        f.contains(-0.1, 0.0) && !f.contains(-0.1, 0.5),
+        "the cut corner is outside"
+    );
+    assert!((f.area_m2() - (1.65 * 1.35 + 0.5 * 0.15 * 1.35)).abs() < 1e-12);
+    // It writes out as a polygon and reads back the same.
+    let again = Arena::from_toml_str(&a.to_toml_string(), "again.toml").unwrap();
+    assert_eq!(again.field, a.field);
+}
+
+#[test]
+fn an_angle_turns_the_rectangle_about_its_centre() {
+    let turned = |deg: f64| {
+        with_field(&format!(
+            "[field]\nx_min_m = -0.15\nx_max_m = 1.65\ny_min_m = -0.675\ny_max_m = 0.675\nangle_deg = {deg}\nboundary = \"open\""
+        ))
+    };
+    // A quarter turn about the centre (0.75, 0) leaves the source at the origin outside (the
+    // turned field spans x 0.075..1.425): refused, naming the source and the polygon.
+    let msg = error_of(&turned(90.0));
+    assert!(
+        msg.contains("field `source`") && msg.contains("polygon"),
+        "{msg}"
+    );
+    let a = Arena::from_toml_str(&turned(10.0), "turned.toml").unwrap();
+    let f = &a.field;
+    let (s, c) = 10f64.to_radians().sin_cos();
+    assert!(
+        (f.width_m() - (1.8 * c + 1.35 * s)).abs() < 1e-12,
+        "{}",
+        f.width_m()
+    );
+    assert!((f.height_m() - (1.8 * s + 1.35 * c)).abs() < 1e-12);
+    assert!((f.centre().0 - 0.75).abs() < 1e-12 && f.centre().1.abs() < 1e-12);
+    assert!((f.area_m2() - 1.8 * 1.35).abs() < 1e-12);
+    // The first vertex is the rectangle's (x_min, y_min) corner turned about the centre.
+    let v = f.vertices()[0];
+    let (dx, dy) = (-0.9, -0.675);
+    assert!(
+        (v[0] - (0.75 + c * dx - s * dy)).abs() < 1e-12 && (v[1] - (s * dx + c * dy)).abs() < 1e-12
+    );
+    // angle_deg = 0 is the plain rectangle: the same arena as robot-open.
+    let zero = with_field(
+        "[field]\nx_min_m = -0.15\nx_max_m = 1.65\ny_min_m = -0.675\ny_max_m = 0.675\nangle_deg = 0.0\nboundary = \"open\"",
+    );
+    let z = Arena::from_toml_str(&zero, "zero.toml").unwrap();
+    let r = Arena::from_toml_str(&robot_open_text(), "r.toml").unwrap();
+    assert_eq!(z.field, r.field);
+}
+
+#[test]
+fn field_shape_mistakes_say_what_to_write() {
+    let both = error_of(&with_field(
+        "[field]\nx_min_m = 0.0\npolygon_m = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]\nboundary = \"open\"",
+    ));
+    assert!(
+        both.contains("bad.toml") && both.contains("polygon_m") && both.contains("remove x_min_m"),
+        "{both}"
+    );
+    let missing = error_of(&with_field(
+        "[field]\nx_min_m = 0.0\nx_max_m = 1.0\ny_min_m = 0.0\nboundary = \"open\"",
+    ));
+    assert!(
+        missing.contains("bad.toml")
+            && missing.contains("lacks y_max_m")
+            && missing.contains("polygon_m = [[x, y]"),
+        "{missing}"
+    );
+    let clockwise = error_of(&with_field(
+        "[field]\npolygon_m = [[-0.15, -0.675], [-0.15, 0.675], [1.65, 0.675], [1.65, -0.675]]\nboundary = \"open\"",
+    ));
+    assert!(
+        clockwise.contains("bad.toml")
+            && clockwise.contains("field.polygon_m")
+            && clockwise.contains("counter-clockwise"),
+        "{clockwise}"
+    );
+    let crossing = error_of(&with_field(
+        "[field]\npolygon_m = [[-0.15, -0.675], [1.65, 0.675], [1.65, -0.675], [-0.15, 0.675]]\nboundary = \"open\"",
+    ));
+    assert!(
+        crossing.contains("field.polygon_m") && crossing.contains("simple"),
+        "{crossing}"
+    );
+    let unknown = error_of(&with_field(
+        "[field]\nx_min_m = -0.15\nx_max_m = 1.65\ny_min_m = -0.675\ny_max_m = 0.675\nangle_rad = 0.5\nboundary = \"open\"",
+    ));
+    assert!(
+        unknown.contains("angle_rad") && unknown.contains("angle_deg"),
+        "{unknown}"
+    );
+}
+
+#[test]
+fn a_turned_arena_maps_every_point_by_the_same_rotation() {
+    let a = Arena::load(arena_path("robot-obstacle")).unwrap();
+    let angle = 0.7;
+    let t = a.turned_about_source(angle);
+    t.validate().unwrap();
+    let (s, c) = angle.sin_cos();
+    let (ox, oy) = (a.source.x_m, a.source.y_m);
+    let turn = |x: f64, y: f64| {
+        (
+            ox + c * (x - ox) - s * (y - oy),
+            oy + s * (x - ox) + c * (y - oy),
+        )
+    };
+    // Same area, same diameter, same crossing time (the plume's settling and its store).
+    assert!((t.field.area_m2() - a.field.area_m2()).abs() < 1e-12);
+    assert!((t.crossing_time_s() - a.crossing_time_s()).abs() < 1e-12);
+    // Points inside stay inside and points outside stay outside, turned (a grid over the box
+    // and beyond it).
+    for i in -5..=25 {
+        for j in -12..=12 {
+            let (x, y) = (-0.2 + 0.1 * i as f64 + 0.003, 0.07 * j as f64 + 0.001);
+            let (tx, ty) = turn(x, y);
+            assert_eq!(
+                a.field.contains(x, y),
+                t.field.contains(tx, ty),
+                "({x}, {y})"
+            );
+            for (o, to) in a.obstacles.iter().zip(&t.obstacles) {
+                assert!((o.signed_distance(x, y) - to.signed_distance(tx, ty)).abs() < 1e-12);
+            }
+        }
+    }
+    let (sx, sy) = turn(a.starts[0].x_m, a.starts[0].y_m);
+    assert!((t.starts[0].x_m - sx).abs() < 1e-12 && (t.starts[0].y_m - sy).abs() < 1e-12);
+    assert!((t.starts[0].heading_rad - a.starts[0].heading_rad - angle).abs() < 1e-12);
+    assert!((t.wind.direction_rad - a.wind.direction_rad - angle).abs() < 1e-12);
+    assert_eq!((t.source.x_m, t.source.y_m), (ox, oy));
+    // Its file form reads back to the same arena.
+    let back = Arena::from_toml_str(&t.to_toml_string(), "t.toml").unwrap();
+    assert_eq!(back.field, t.field);
+}
+
+#[test]
+fn the_shipped_turned_arena_is_robot_open_turned_30_degrees() {
+    let file = Arena::load(arena_path("robot-open-turned30")).unwrap();
+    let turned = Arena::load(arena_path("robot-open"))
+        .unwrap()
+        .turned_about_source(30f64.to_radians());
+    let (a, b) = (file.field.vertices(), turned.field.vertices());
+    assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(&b) {
+        assert!(
+            (p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12,
+            "{a:?} against {b:?}"
+        );
+    }
+    let (s, t) = (&file.starts[0], &turned.starts[0]);
+    assert!((s.x_m - t.x_m).abs() < 1e-12 && (s.y_m - t.y_m).abs() < 1e-12);
+    assert!((s.heading_rad - t.heading_rad).abs() < 1e-12);
+    assert!((file.wind.direction_rad - turned.wind.direction_rad).abs() < 1e-12);
+}

@@ -59,6 +59,10 @@ pub struct ArenaShape {
     pub name: String,
     /// x_min, x_max, y_min, y_max, m.
     pub field_m: [f64; 4],
+    /// The outline of a turned or polygon field (counter-clockwise, m); absent for the
+    /// axis-aligned rectangle `field_m`, which is then the bounding box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon_m: Option<Vec<[f64; 2]>>,
     /// `walls` or `open`.
     pub boundary: Boundary,
     /// The source, m.
@@ -80,6 +84,7 @@ impl ArenaShape {
         ArenaShape {
             name: arena.name.clone(),
             field_m: [f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m],
+            polygon_m: f.polygon_m.clone(),
             boundary: f.boundary,
             source_m: [arena.source.x_m, arena.source.y_m],
             success_radius_m: arena.success_radius_m,

@@ -95,6 +95,10 @@ pub struct Plume {
     /// Edges x_min, x_max, y_min, y_max: true where a filament crossing it is mirrored back
     /// (the side walls and the upwind screen of a walled field); elsewhere it leaves.
     reflect: [bool; 4],
+    /// The outline of a turned or polygon field (None for the axis-aligned rectangle, whose
+    /// edges are `bounds`): a filament leaves when it crosses an edge, or is mirrored back
+    /// across a reflecting one.
+    outline: Option<Outline>,
     release_rate_per_s: f64,
     release_acc: f64,
     amount: f64,
@@ -127,6 +131,99 @@ pub struct Plume {
     vel_v: Vec<f64>,
     wake: Vec<f64>,
     counts: PlumeCounts,
+}
+
+/// The edges of a turned or polygon field, and which of them mirror filaments back (walls that
+/// are not the outlet: outward normal . downwind < 0.7, the rule of the rectangle's edges).
+#[derive(Debug, Clone)]
+struct Outline {
+    vertices: Vec<[f64; 2]>,
+    edges: Vec<crate::arena::Edge>,
+    reflect: Vec<bool>,
+    /// Convex (a turned rectangle): inside is behind every edge, a few multiplies a point.
+    convex: bool,
+}
+
+impl Outline {
+    fn new(f: &crate::arena::Field, walls: bool, (dx, dy): (f64, f64)) -> Outline {
+        let edges = f.edges();
+        let reflect = edges
+            .iter()
+            .map(|e| walls && e.normal[0] * dx + e.normal[1] * dy < 0.7)
+            .collect();
+        let n = edges.len();
+        let convex = (0..n).all(|i| {
+            let (e, g) = (&edges[i], &edges[(i + 1) % n]);
+            let (ux, uy) = (e.b[0] - e.a[0], e.b[1] - e.a[1]);
+            let (vx, vy) = (g.b[0] - g.a[0], g.b[1] - g.a[1]);
+            ux * vy - uy * vx >= 0.0
+        });
+        Outline {
+            vertices: f.vertices(),
+            edges,
+            reflect,
+            convex,
+        }
+    }
+
+    #[inline]
+    fn contains(&self, x: f64, y: f64) -> bool {
+        if self.convex {
+            self.edges.iter().all(|e| e.outside_m(x, y) <= 0.0)
+        } else {
+            crate::arena::polygon_contains(&self.vertices, x, y)
+        }
+    }
+
+    /// The edge a step from (px, py) to (nx, ny) crossed on its way out: the first one the
+    /// step's segment meets, or the nearest for a step that grazed a vertex.
+    fn crossed(&self, px: f64, py: f64, nx: f64, ny: f64) -> usize {
+        let (sx, sy) = (nx - px, ny - py);
+        let mut best = (f64::INFINITY, 0);
+        for (k, e) in self.edges.iter().enumerate() {
+            let (ex, ey) = (e.b[0] - e.a[0], e.b[1] - e.a[1]);
+            let denom = sx * ey - sy * ex;
+            if denom.abs() > 1e-300 {
+                let t = ((e.a[0] - px) * ey - (e.a[1] - py) * ex) / denom;
+                let u = ((e.a[0] - px) * sy - (e.a[1] - py) * sx) / denom;
+                if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) && t < best.0 {
+                    best = (t, k);
+                }
+            }
+        }
+        if best.0.is_finite() {
+            return best.1;
+        }
+        let dist = |e: &crate::arena::Edge| {
+            let t = e.along(nx, ny).clamp(0.0, 1.0);
+            let (qx, qy) = (
+                e.a[0] + t * (e.b[0] - e.a[0]),
+                e.a[1] + t * (e.b[1] - e.a[1]),
+            );
+            (nx - qx).hypot(ny - qy)
+        };
+        (0..self.edges.len())
+            .min_by(|&i, &j| dist(&self.edges[i]).total_cmp(&dist(&self.edges[j])))
+            .unwrap_or(0)
+    }
+
+    /// Where a filament that stepped from inside (px, py) to outside (nx, ny) ends: mirrored
+    /// back across a reflecting edge (kept where it was if the mirror image is outside too,
+    /// near a corner), or None when it left through the outlet.
+    fn bounce(&self, px: f64, py: f64, nx: f64, ny: f64) -> Option<(f64, f64)> {
+        let k = self.crossed(px, py, nx, ny);
+        if !self.reflect[k] {
+            return None;
+        }
+        let e = &self.edges[k];
+        let d = e.outside_m(nx, ny);
+        let (mx, my) = (nx - 2.0 * d * e.normal[0], ny - 2.0 * d * e.normal[1]);
+        Some(if self.contains(mx, my) {
+            (mx, my)
+        } else {
+            (px, py)
+        })
+    }
 }
 
 /// The plume's expected number of live filaments: released per second of the emission's duty
@@ -202,12 +299,14 @@ impl Plume {
             bounds: [f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m],
             // The outward normals of the edges are -x, +x, -y, +y: an edge is the outlet when the
             // mean flow leaves through it (normal . downwind >= 0.7).
+            // A turned or polygon field reflects at its own edges (`outline`), not its box's.
             reflect: [
-                walls && -dx < 0.7,
-                walls && dx < 0.7,
-                walls && -dy < 0.7,
-                walls && dy < 0.7,
+                walls && f.is_rectangle() && -dx < 0.7,
+                walls && f.is_rectangle() && dx < 0.7,
+                walls && f.is_rectangle() && -dy < 0.7,
+                walls && f.is_rectangle() && dy < 0.7,
             ],
+            outline: (!f.is_rectangle()).then(|| Outline::new(f, walls, (dx, dy))),
             release_rate_per_s: cfg.release_rate_per_s,
             release_acc: 0.0,
             amount: cfg.amount_ppm_m3,
@@ -337,7 +436,11 @@ impl Plume {
         let [_, _, dx, dy] = self.wind.mean_flow();
         let n = self.x.len();
         let (mut left, mut faded) = (0u64, 0u64);
-        if self.wind.is_free() {
+        let bounces = self
+            .outline
+            .as_ref()
+            .is_some_and(|o| o.reflect.iter().any(|r| *r));
+        if self.wind.is_free() && !bounces {
             // The common open-field case: a branch-free loop over flat arrays (removal is flagged
             // and done afterwards), compiled for each combination of the two random forces, so
             // that a force that is off costs nothing (robot arenas have no white-noise walk,
@@ -358,9 +461,15 @@ impl Plume {
                 (false, true) => self.move_free::<false, true>(&k),
                 (false, false) => self.move_free::<false, false>(&k),
             };
-            if any_out {
+            let outline = self.outline.as_ref();
+            if any_out || outline.is_some() {
                 for (x, (y, r2)) in self.x.iter_mut().zip(self.y.iter().zip(&self.r2)) {
-                    if *x < x0 || *x > x1 || *y < y0 || *y > y1 {
+                    if *x < x0
+                        || *x > x1
+                        || *y < y0
+                        || *y > y1
+                        || outline.is_some_and(|o| !o.contains(*x, *y))
+                    {
                         left += 1;
                         *x = f64::NAN;
                     } else if *r2 > r2_max {
@@ -407,13 +516,22 @@ impl Plume {
                 if (ry0 && ny < y0) || (ry1 && ny > y1) {
                     ny = reflect(ny, y0, y1);
                 }
+                let mut gone = false;
+                if let Some(o) = &self.outline
+                    && !o.contains(nx, ny)
+                {
+                    match o.bounce(px, py, nx, ny) {
+                        Some(p) => (nx, ny) = p,
+                        None => gone = true,
+                    }
+                }
                 if !wind.project_out(&mut nx, &mut ny) {
                     // Trapped between overlapping obstacles: stay at the last free position.
                     (nx, ny) = (px, py);
                 }
                 let r2 = self.r2[i] + grow;
                 self.r2[i] = r2;
-                if nx < x0 || nx > x1 || ny < y0 || ny > y1 {
+                if gone || nx < x0 || nx > x1 || ny < y0 || ny > y1 {
                     left += 1;
                     nx = f64::NAN;
                 } else if r2 > r2_max {

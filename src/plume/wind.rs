@@ -137,6 +137,9 @@ pub struct WindField {
     wall_y: Option<f64>,
     x1: f64,
     y1: f64,
+    /// Side walls of a turned or polygon walled field (empty otherwise): each edge the mean
+    /// flow runs along, and the depth of its layer, m.
+    side_walls: Vec<(crate::arena::Edge, f64)>,
 }
 
 impl WindField {
@@ -175,10 +178,31 @@ impl WindField {
         // the tunnel's inlet and outlet screens.
         let (wall_x, wall_y) = match f.boundary {
             Boundary::Open => (None, None),
+            // A turned or polygon field's side walls are its edges (below).
+            Boundary::Walls if !f.is_rectangle() => (None, None),
             Boundary::Walls => (
                 (dx.abs() < 0.7).then_some(cfg.wall_layer_fraction * f.width_m()),
                 (dy.abs() < 0.7).then_some(cfg.wall_layer_fraction * f.height_m()),
             ),
+        };
+        // The same rule for each edge of a turned or polygon walled field: a side wall where the
+        // flow runs along it (|normal . downwind| < 0.7), its layer the same fraction of the
+        // field's depth behind it.
+        let side_walls = if f.boundary == Boundary::Walls && !f.is_rectangle() {
+            let vertices = f.vertices();
+            f.edges()
+                .into_iter()
+                .filter(|e| (e.normal[0] * dx + e.normal[1] * dy).abs() < 0.7)
+                .map(|e| {
+                    let depth = vertices
+                        .iter()
+                        .map(|v| -e.outside_m(v[0], v[1]))
+                        .fold(0.0, f64::max);
+                    (e, cfg.wall_layer_fraction * depth)
+                })
+                .collect()
+        } else {
+            Vec::new()
         };
         // History: the longest travel time from the source to a corner of the field.
         let (sx, sy) = (arena.source.x_m, arena.source.y_m);
@@ -222,6 +246,7 @@ impl WindField {
             wake_length_diameters: cfg.wake_length_diameters,
             wall_x,
             wall_y,
+            side_walls,
         };
         w.refresh_free_stream();
         w
@@ -330,7 +355,10 @@ impl WindField {
 
     /// True when the velocity is the mean flow plus the meander only (no obstacle, no wall).
     pub(crate) fn is_free(&self) -> bool {
-        self.obstacles.is_empty() && self.wall_x.is_none() && self.wall_y.is_none()
+        self.obstacles.is_empty()
+            && self.wall_x.is_none()
+            && self.wall_y.is_none()
+            && self.side_walls.is_empty()
     }
 
     /// The mean flow (u0, v0) and the downwind unit vector (dx, dy): the free flow at a point
@@ -417,7 +445,7 @@ impl WindField {
                 *e += de;
             }
         }
-        if self.wall_x.is_some() || self.wall_y.is_some() {
+        if self.wall_x.is_some() || self.wall_y.is_some() || !self.side_walls.is_empty() {
             for (((x, y), u), v) in xs.iter().zip(ys).zip(u.iter_mut()).zip(v.iter_mut()) {
                 (*u, *v) = self.wall_damped(*x, *y, *u, *v);
             }
@@ -434,6 +462,18 @@ impl WindField {
         if let Some(layer) = self.wall_x {
             let d = (x - self.x0).min(self.x1 - x).max(0.0);
             u *= (d / layer).min(1.0);
+        }
+        for (e, layer) in &self.side_walls {
+            // Within the layer of this edge (and beside it, not beyond its ends): the component
+            // along its normal falls to zero at the wall.
+            let d = (-e.outside_m(x, y)).max(0.0);
+            let t = e.along(x, y);
+            if d < *layer && (0.0..=1.0).contains(&t) {
+                let vn = u * e.normal[0] + v * e.normal[1];
+                let keep = d / layer;
+                u -= (1.0 - keep) * vn * e.normal[0];
+                v -= (1.0 - keep) * vn * e.normal[1];
+            }
         }
         (u, v)
     }

@@ -129,17 +129,25 @@ pub fn colour(t: f64) -> String {
 
 /// The field's edge (thick for walls), obstacles, source, probes and the wind arrow.
 pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64, f64)]) {
-    let _ = writeln!(
-        out,
-        r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{}"/>"#,
-        fr.w,
-        fr.h,
-        if arena.field.boundary == crate::arena::Boundary::Walls {
-            3
-        } else {
-            1
-        }
-    );
+    let stroke = if arena.field.boundary == crate::arena::Boundary::Walls {
+        3
+    } else {
+        1
+    };
+    if arena.field.is_rectangle() {
+        let _ = writeln!(
+            out,
+            r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{stroke}"/>"#,
+            fr.w, fr.h,
+        );
+    } else {
+        // A turned or polygon field: its outline, inside the frame of its bounding box.
+        let _ = writeln!(
+            out,
+            r#"<polygon class="field" points="{}" fill="none" stroke="black" stroke-width="{stroke}"/>"#,
+            field_points(fr, arena)
+        );
+    }
     for o in &arena.obstacles {
         match *o {
             Obstacle::Circle { x_m, y_m, radius_m } => {
@@ -195,6 +203,16 @@ pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64
         arena.wind.speed_mps
     );
     let f = &arena.field;
+    if !f.is_rectangle() {
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">polygon of {} vertices, {:.2} m², in</text>"#,
+            MARGIN_PX + fr.w - 225.0,
+            MARGIN_PX + fr.h + 34.0,
+            f.vertices().len(),
+            f.area_m2()
+        );
+    }
     let _ = writeln!(
         out,
         r#"<text x="{:.1}" y="{:.1}">x {:.2}..{:.2} m, y {:.2}..{:.2} m</text>"#,
@@ -205,6 +223,17 @@ pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64
         f.y_min_m,
         f.y_max_m
     );
+}
+
+/// The field's outline as SVG `points` (page pixels).
+pub fn field_points(fr: &Frame, arena: &Arena) -> String {
+    arena
+        .field
+        .vertices()
+        .iter()
+        .map(|[x, y]| format!("{:.1},{:.1}", fr.px(*x), fr.py(*y)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A heat map of `values` on an `nx` x `ny` grid of cells covering the field (row-major from
@@ -254,6 +283,15 @@ fn draw_cells(
     out.push_str("<g shape-rendering=\"crispEdges\">\n");
     for j in 0..ny {
         for i in 0..nx {
+            // A turned or polygon field: only the cells whose centre lies in it.
+            if !f.is_rectangle()
+                && !f.contains(
+                    f.x_min_m + (i as f64 + 0.5) * f.width_m() / nx as f64,
+                    f.y_min_m + (j as f64 + 0.5) * f.height_m() / ny as f64,
+                )
+            {
+                continue;
+            }
             let _ = writeln!(
                 out,
                 r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{}"{opacity}/>"#,

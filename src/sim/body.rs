@@ -246,10 +246,18 @@ impl PointBody {
 fn keep_clear(arena: &Arena, radius: f64, old: (f64, f64), new: (f64, f64)) -> (f64, f64) {
     let f = &arena.field;
     let clamp = |p: (f64, f64)| {
-        (
+        let mut p = (
             p.0.clamp(f.x_min_m + radius, f.x_max_m - radius),
             p.1.clamp(f.y_min_m + radius, f.y_max_m - radius),
-        )
+        );
+        // A turned or polygon field: pushed back inside each edge it came within `radius` of.
+        for e in f.polygon_edges() {
+            let out = e.outside_m(p.0, p.1) + radius;
+            if out > 0.0 && (0.0..=1.0).contains(&e.along(p.0, p.1)) {
+                p = (p.0 - out * e.normal[0], p.1 - out * e.normal[1]);
+            }
+        }
+        p
     };
     let mut p = clamp(new);
     for o in &arena.obstacles {

@@ -44,7 +44,17 @@ function drawArena(v, arena) {
   c.strokeStyle = "#333";
   c.lineWidth = arena.boundary === "walls" ? 3 : 1;
   c.setLineDash(arena.boundary === "walls" ? [] : [6, 4]);
-  c.strokeRect(v.x(f[0]), v.y(f[3]), (f[1] - f[0]) * v.scale, (f[3] - f[2]) * v.scale);
+  if (arena.polygon_m) {
+    // A turned or polygon field: its outline inside the frame of its bounding box.
+    c.beginPath();
+    arena.polygon_m.forEach(function (p, i) {
+      if (i === 0) c.moveTo(v.x(p[0]), v.y(p[1])); else c.lineTo(v.x(p[0]), v.y(p[1]));
+    });
+    c.closePath();
+    c.stroke();
+  } else {
+    c.strokeRect(v.x(f[0]), v.y(f[3]), (f[1] - f[0]) * v.scale, (f[3] - f[2]) * v.scale);
+  }
   c.setLineDash([]);
   c.fillStyle = "#999";
   for (const o of arena.obstacles) {

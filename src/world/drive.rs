@@ -107,6 +107,7 @@ pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
             x_max_m: half_size_m,
             y_min_m: -half_size_m,
             y_max_m: half_size_m,
+            polygon_m: None,
             boundary: Boundary::Open,
             wall_thickness_m: 0.05,
         },

@@ -59,10 +59,14 @@ pub struct World {
     start: Pose2,
 }
 
-/// Static colliders for a `walls` boundary: four slabs just outside the field.
+/// Static colliders for a `walls` boundary: one slab just outside each edge of the field (four
+/// for the axis-aligned rectangle).
 fn wall_colliders(arena: &Arena) -> Vec<Collider> {
     let f = &arena.field;
     let t = f.wall_thickness_m;
+    if !f.is_rectangle() {
+        return polygon_wall_colliders(f);
+    }
     let (cx, cy) = f.centre();
     let (hw, hh) = (0.5 * f.width_m(), 0.5 * f.height_m());
     let slab = |x: f64, y: f64, hx: f64, hy: f64| {
@@ -77,6 +81,44 @@ fn wall_colliders(arena: &Arena) -> Vec<Collider> {
         slab(cx, f.y_min_m - 0.5 * t, hw + t, 0.5 * t),
         slab(cx, f.y_max_m + 0.5 * t, hw + t, 0.5 * t),
     ]
+}
+
+/// One slab of thickness `wall_thickness_m` outside each edge of a polygon field, its inner face
+/// on the edge. At a convex corner the slab runs on by the thickness so that neighbours close the
+/// corner; at a reflex corner it stops at the vertex (running on would reach into the field), and
+/// the two slabs overlap outside it.
+fn polygon_wall_colliders(f: &crate::arena::Field) -> Vec<Collider> {
+    let t = f.wall_thickness_m;
+    let edges = f.edges();
+    let n = edges.len();
+    // A corner is convex when the next edge turns left (counter-clockwise outline).
+    let convex = |e: &crate::arena::Edge, next: &crate::arena::Edge| {
+        let (ux, uy) = (e.b[0] - e.a[0], e.b[1] - e.a[1]);
+        let (vx, vy) = (next.b[0] - next.a[0], next.b[1] - next.a[1]);
+        ux * vy - uy * vx > 0.0
+    };
+    (0..n)
+        .map(|i| {
+            let e = &edges[i];
+            let (prev, next) = (&edges[(i + n - 1) % n], &edges[(i + 1) % n]);
+            let before = if convex(prev, e) { t } else { 0.0 };
+            let after = if convex(e, next) { t } else { 0.0 };
+            let (ux, uy) = (
+                (e.b[0] - e.a[0]) / e.length_m,
+                (e.b[1] - e.a[1]) / e.length_m,
+            );
+            // Centre: the middle of the extended edge, pushed out by half the thickness.
+            let mid = 0.5 * (after - before);
+            let cx = 0.5 * (e.a[0] + e.b[0]) + mid * ux + 0.5 * t * e.normal[0];
+            let cy = 0.5 * (e.a[1] + e.b[1]) + mid * uy + 0.5 * t * e.normal[1];
+            let half_length = 0.5 * (e.length_m + before + after);
+            ColliderBuilder::cuboid(half_length as f32, 0.5 * t as f32)
+                .translation(Vector::new(cx as f32, cy as f32))
+                .rotation(uy.atan2(ux) as f32)
+                .friction(0.3)
+                .build()
+        })
+        .collect()
 }
 
 fn obstacle_collider(o: &Obstacle) -> Collider {

@@ -239,3 +239,44 @@ fn calibration_of_a_robot_that_cannot_move_has_no_dead_band() {
     let json = serde_json::to_value(&cal).unwrap();
     assert!(json["deadband_pwm"].is_null());
 }
+
+#[test]
+fn a_turned_walled_field_stops_the_robot_at_its_turned_wall() {
+    // The 2 m walled square turned 30 degrees about its centre (where the robot starts): driving
+    // along the turned +x axis, the front stops at the turned wall 1 m away.
+    let r = robot();
+    let front = r
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    let angle = 30f64.to_radians();
+    let mut t = free_floor(1.0, 0.005);
+    t.field = crate::arena::Field::turned_rectangle(-1.0, 1.0, -1.0, 1.0, angle, Boundary::Walls);
+    t.source.x_m = -0.6 * angle.cos();
+    t.source.y_m = -0.6 * angle.sin();
+    t.starts[0].heading_rad = angle;
+    t.validate().unwrap();
+    let mut w = World::new(&t, &r, t.starts[0]).unwrap();
+    assert!((t.starts[0].heading_rad - angle).abs() < 1e-12);
+    w.command(BodyVelocity::new(0.3, 0.0, 0.0));
+    let mut reach: f64 = 0.0;
+    for _ in 0..t.steps.physics_steps_in(6.0) {
+        w.step();
+        let p = w.pose();
+        reach = reach.max(p.x_m * angle.cos() + p.y_m * angle.sin() + front);
+    }
+    assert!(
+        reach < 1.0 + 0.01 && reach > 1.0 - 0.03,
+        "front along the turned axis reached {reach} m; the wall is at 1 m"
+    );
+    // A start whose footprint crosses a turned wall is refused.
+    let mut bad = t.clone();
+    bad.starts[0].x_m = 0.98 * angle.cos();
+    bad.starts[0].y_m = 0.98 * angle.sin();
+    match World::new(&bad, &r, bad.starts[0]) {
+        Err(e) => assert!(e.to_string().contains("wall"), "{e}"),
+        Ok(_) => panic!("the start overlaps a turned wall"),
+    }
+}

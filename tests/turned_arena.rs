@@ -1,0 +1,98 @@
+//! Issue 19: an arena turned about its source by any angle (field, starts, obstacles and fan
+//! together) is the same experiment. Success rates of every controller in robot-open and in
+//! robot-open turned must agree within sampling noise.
+//!
+//! Slow (800 trials per angle); run it in release mode:
+//!   cargo test --release --test turned_arena -- --ignored --nocapture
+//! `TURNED_TRIALS` (default 200) sets the trials per controller and arena, `TURNED_ANGLES_DEG`
+//! (default "30,137") the angles.
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use cpt_arena::arena::Arena;
+use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided};
+use cpt_arena::experiment::{ControllerKind, Setup};
+use cpt_arena::trial::Outcome;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Level of each controller's test: 1 % for the family of four (Bonferroni).
+const LEVEL: f64 = 0.01 / 4.0;
+/// The master seed of both arenas' trials (the same seeds face the same plume, turned).
+const MASTER: u64 = 19;
+
+fn successes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<bool> {
+    let model = root().join("robots/moth-gp.json");
+    let setup = Setup::load_with_model(
+        arena,
+        &root().join("robots/mecanum.urdf"),
+        kind,
+        (kind == ControllerKind::Gp).then_some(model.as_path()),
+        None,
+    )
+    .unwrap();
+    (0..n)
+        .into_par_iter()
+        .map(|i| setup.run(MASTER, i, false).unwrap().result.outcome == Outcome::Success)
+        .collect()
+}
+
+#[test]
+#[ignore = "slow statistical check: cargo test --release --test turned_arena -- --ignored"]
+fn a_turned_arena_gives_every_controller_the_same_success_rate() {
+    let n: u64 = std::env::var("TURNED_TRIALS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200);
+    let angles: Vec<f64> = std::env::var("TURNED_ANGLES_DEG")
+        .unwrap_or_else(|_| "30,137".into())
+        .split(',')
+        .map(|a| a.trim().parse().unwrap())
+        .collect();
+    let base_path = root().join("arenas/robot-open.toml");
+    let base = Arena::load(&base_path).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    for kind in [
+        ControllerKind::Gp,
+        ControllerKind::Pmoth,
+        ControllerKind::Casting,
+        ControllerKind::Random,
+    ] {
+        let unturned = successes(&base_path, kind, n);
+        let k0 = unturned.iter().filter(|s| **s).count() as u64;
+        for &deg in &angles {
+            let turned = base.turned_about_source(deg.to_radians());
+            let path = tmp.path().join(format!("turned{deg}.toml"));
+            std::fs::write(&path, turned.to_toml_string()).unwrap();
+            let t = successes(&path, kind, n);
+            let k1 = t.iter().filter(|s| **s).count() as u64;
+            let p = fisher_exact_two_sided(RateTable {
+                base_successes: k0,
+                base_n: n,
+                cand_successes: k1,
+                cand_n: n,
+            });
+            // Paired by seed: how often the two arenas' trials of one seed disagree.
+            let only_base = unturned.iter().zip(&t).filter(|(a, b)| **a && !**b).count();
+            let only_turned = unturned.iter().zip(&t).filter(|(a, b)| !**a && **b).count();
+            eprintln!(
+                "{kind:?}: unturned {k0}/{n} ({:.3}), turned {deg} deg {k1}/{n} ({:.3}); Fisher two-sided p = {p:.3}; seeds that succeed in one only: {only_base} unturned, {only_turned} turned",
+                k0 as f64 / n as f64,
+                k1 as f64 / n as f64
+            );
+            if p < LEVEL {
+                failures.push(format!(
+                    "{kind:?} at {deg} deg: {k0}/{n} against {k1}/{n}, p = {p:.4}"
+                ));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "success rates differ beyond sampling noise (level {LEVEL}): {failures:?}"
+    );
+}
