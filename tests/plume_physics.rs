@@ -568,3 +568,59 @@ fn a_blank_source_is_the_control_experiment_clean_air_everywhere() {
     assert_eq!(p.counts().released, 0);
     assert_eq!(s.volts(), clean);
 }
+
+#[test]
+fn a_turned_field_keeps_its_plume_turned_walls_and_outlet_included() {
+    // Issue 19: Arena::turned_about_source keeps the field's shape (a polygon field), so the
+    // filaments leave, reflect and are slowed by side walls at the turned edges exactly as in
+    // the unturned field: the same plume turned, to float noise, open or walled, and in a
+    // walled field no filament is ever outside the turned outline.
+    use cpt_arena::plume::stats::wind_frame_point;
+    for (name, angle) in [
+        ("robot-obstacle", 0.7),
+        ("tunnel-open", 0.7),
+        ("tunnel-obstacle", -2.2),
+    ] {
+        let a = arena(name);
+        let t = a.turned_about_source(angle);
+        t.validate().unwrap();
+        let scale = a.field.width_m();
+        let probes = |ar: &Arena| -> Vec<(f64, f64)> {
+            [(0.2, 0.0), (0.45, 0.03), (0.8, -0.05), (0.6, 0.1)]
+                .iter()
+                .map(|&(d, s)| wind_frame_point(ar, d * scale, s * scale))
+                .collect()
+        };
+        let (base_pts, pts) = (probes(&a), probes(&t));
+        let (mut p, mut q) = (Plume::from_seed(&a, 21), Plume::from_seed(&t, 21));
+        let dt = a.steps.plume_s;
+        let mut seen = 0.0;
+        for _ in 0..(20.0 / dt) as usize {
+            p.step(dt);
+            q.step(dt);
+            for (b, r) in base_pts.iter().zip(&pts) {
+                let (cb, ct) = (p.concentration_ppm(b.0, b.1), q.concentration_ppm(r.0, r.1));
+                assert!(
+                    (cb - ct).abs() <= 1e-6 * cb + 1e-9,
+                    "{name} turned by {angle}: {ct} ppm against {cb} at {b:?}"
+                );
+                seen += cb;
+            }
+            let f = q.filaments();
+            for i in 0..f.x_m.len() {
+                assert!(
+                    t.field.contains(f.x_m[i], f.y_m[i]),
+                    "{name} turned by {angle}: a filament at ({}, {}) is outside the field",
+                    f.x_m[i],
+                    f.y_m[i]
+                );
+            }
+            assert_eq!(
+                p.filaments().x_m.len(),
+                f.x_m.len(),
+                "{name}: live filaments"
+            );
+        }
+        assert!(seen > 0.0, "{name}: the probes saw nothing");
+    }
+}

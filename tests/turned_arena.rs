@@ -1,6 +1,8 @@
 //! Issue 19: an arena turned about its source by any angle (field, starts, obstacles and fan
 //! together) is the same experiment. Success rates of every controller in robot-open and in
-//! robot-open turned must agree within sampling noise.
+//! robot-open turned must agree within sampling noise (two-sided Fisher test), and so must the
+//! mean final distance to the source (Student's t-test), which still says something for a
+//! controller that never succeeds there (Casting).
 //!
 //! Slow (800 trials per angle); run it in release mode:
 //!   cargo test --release --test turned_arena -- --ignored --nocapture
@@ -11,7 +13,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use cpt_arena::arena::Arena;
-use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided};
+use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided, student_t_test};
 use cpt_arena::experiment::{ControllerKind, Setup};
 use cpt_arena::trial::Outcome;
 
@@ -24,7 +26,8 @@ const LEVEL: f64 = 0.01 / 4.0;
 /// The master seed of both arenas' trials (the same seeds face the same plume, turned).
 const MASTER: u64 = 19;
 
-fn successes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<bool> {
+/// Per trial: success, and the final distance to the source (m).
+fn outcomes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<(bool, f64)> {
     let model = root().join("robots/moth-gp.json");
     let setup = Setup::load_with_model(
         arena,
@@ -36,7 +39,10 @@ fn successes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<bool> {
     .unwrap();
     (0..n)
         .into_par_iter()
-        .map(|i| setup.run(MASTER, i, false).unwrap().result.outcome == Outcome::Success)
+        .map(|i| {
+            let r = setup.run(MASTER, i, false).unwrap().result;
+            (r.outcome == Outcome::Success, r.final_distance_m)
+        })
         .collect()
 }
 
@@ -62,14 +68,20 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
         ControllerKind::Casting,
         ControllerKind::Random,
     ] {
-        let unturned = successes(&base_path, kind, n);
+        let base_runs = outcomes(&base_path, kind, n);
+        let unturned: Vec<bool> = base_runs.iter().map(|r| r.0).collect();
+        let d0: Vec<f64> = base_runs.iter().map(|r| r.1).collect();
         let k0 = unturned.iter().filter(|s| **s).count() as u64;
         for &deg in &angles {
             let turned = base.turned_about_source(deg.to_radians());
             let path = tmp.path().join(format!("turned{deg}.toml"));
             std::fs::write(&path, turned.to_toml_string()).unwrap();
-            let t = successes(&path, kind, n);
+            let runs = outcomes(&path, kind, n);
+            let t: Vec<bool> = runs.iter().map(|r| r.0).collect();
+            let d1: Vec<f64> = runs.iter().map(|r| r.1).collect();
             let k1 = t.iter().filter(|s| **s).count() as u64;
+            let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
+            let p_distance = student_t_test(&d0, &d1).map_or(1.0, |(_, p)| p);
             let p = fisher_exact_two_sided(RateTable {
                 base_successes: k0,
                 base_n: n,
@@ -80,19 +92,28 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
             let only_base = unturned.iter().zip(&t).filter(|(a, b)| **a && !**b).count();
             let only_turned = unturned.iter().zip(&t).filter(|(a, b)| !**a && **b).count();
             eprintln!(
-                "{kind:?}: unturned {k0}/{n} ({:.3}), turned {deg} deg {k1}/{n} ({:.3}); Fisher two-sided p = {p:.3}; seeds that succeed in one only: {only_base} unturned, {only_turned} turned",
+                "{kind:?}: unturned {k0}/{n} ({:.3}), turned {deg} deg {k1}/{n} ({:.3}); Fisher two-sided p = {p:.3}; seeds that succeed in one only: {only_base} unturned, {only_turned} turned; mean final distance {:.3} against {:.3} m, t-test p = {p_distance:.3}",
                 k0 as f64 / n as f64,
-                k1 as f64 / n as f64
+                k1 as f64 / n as f64,
+                mean(&d0),
+                mean(&d1)
             );
             if p < LEVEL {
                 failures.push(format!(
-                    "{kind:?} at {deg} deg: {k0}/{n} against {k1}/{n}, p = {p:.4}"
+                    "{kind:?} at {deg} deg: {k0}/{n} against {k1}/{n} successes, p = {p:.4}"
+                ));
+            }
+            if p_distance < LEVEL {
+                failures.push(format!(
+                    "{kind:?} at {deg} deg: mean final distance {:.3} against {:.3} m, p = {p_distance:.4}",
+                    mean(&d0),
+                    mean(&d1)
                 ));
             }
         }
     }
     assert!(
         failures.is_empty(),
-        "success rates differ beyond sampling noise (level {LEVEL}): {failures:?}"
+        "the turned arena differs beyond sampling noise (level {LEVEL}): {failures:?}"
     );
 }

@@ -566,15 +566,19 @@ impl Arena {
     }
 }
 
-/// For a turned or polygon field, a reminder of what "the field" is in the message.
+/// What "the field" is, for a point found outside it, and what to do.
 fn outside_hint(f: &Field) -> String {
-    if f.is_rectangle() {
-        String::new()
+    let shape = if f.is_rectangle() {
+        format!(
+            "x {}..{}, y {}..{} m",
+            f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m
+        )
     } else {
         let v = f.vertices();
         let list: Vec<String> = v.iter().map(|p| format!("({}, {})", p[0], p[1])).collect();
-        format!(" (the polygon {})", list.join(", "))
-    }
+        format!("the polygon {}", list.join(", "))
+    };
+    format!(" ({shape}): move it inside, or enlarge [field]")
 }
 
 #[cfg(test)]

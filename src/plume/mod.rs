@@ -25,7 +25,11 @@
 //! depends only on the distance downwind, and each filament carries its own random stream
 //! (SplitMix64, seeded from the plume's ChaCha8 stream at release), so a filament's path does
 //! not depend on which other filaments are alive. An arena turned about its source by any angle
-//! ([`Arena::rotated_about_source`]) therefore sees the same plume turned, to float noise.
+//! ([`Arena::turned_about_source`], or [`Arena::rotated_about_source`] for quarter turns)
+//! therefore sees the same plume turned, to float noise. A turned or polygon field keeps its
+//! filaments inside its own outline: they leave across an outlet edge and are mirrored back at
+//! a wall edge (an edge is the outlet when its outward normal . downwind >= 0.7, the
+//! rectangle's rule), and side-wall edges damp the flow normal to them.
 //!
 //! The plume is a pure function of (arena, seed). Filaments live in a structure of arrays whose
 //! capacity is reserved at construction, so a step does not allocate.

@@ -754,3 +754,73 @@ pub fn side_by_side(parts: &[String]) -> String {
     out.push_str("</svg>\n");
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot_open() -> Arena {
+        Arena::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/arenas/robot-open.toml"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn a_turned_field_is_drawn_as_its_outline_and_cells_outside_it_are_blank() {
+        let a = robot_open();
+        let t = a.turned_about_source(30f64.to_radians());
+        let plume = Plume::new(&t, rand::SeedableRng::seed_from_u64(1));
+        let svg = snapshot_svg(&t, &plume, &[]);
+        assert!(
+            svg.contains(r#"<polygon class="field""#),
+            "no outline drawn"
+        );
+        assert!(svg.contains("polygon of 4 vertices, 2.43 m²"), "{svg}");
+        // The outline's corners are the turned rectangle's, on the page.
+        let fr = Frame::new(&t);
+        let [x, y] = t.field.vertices()[0];
+        assert!(svg.contains(&format!("{:.1},{:.1}", fr.px(x), fr.py(y))));
+        // A 10 x 10 heat map over the box fills only the cells whose centre is in the field.
+        let values = vec![1.0; 100];
+        let scale = ColourScale {
+            lo: 0.0,
+            hi: 1.0,
+            unit: "ppm",
+            meaning: "test",
+        };
+        let map = heat_map_svg(&t, (10, 10), &values, &scale, "t", &[]);
+        let inside = (0..100)
+            .filter(|k| {
+                let (i, j) = (k % 10, k / 10);
+                let f = &t.field;
+                f.contains(
+                    f.x_min_m + (i as f64 + 0.5) * f.width_m() / 10.0,
+                    f.y_min_m + (j as f64 + 0.5) * f.height_m() / 10.0,
+                )
+            })
+            .count();
+        assert!(inside > 40 && inside < 100, "{inside}");
+        // The cells are the first group's rects.
+        let cells = |s: &str| {
+            let g = s.find("<g shape-rendering").unwrap();
+            let end = g + s[g..].find("</g>").unwrap();
+            s[g..end].matches("<rect").count()
+        };
+        assert_eq!(cells(&map), inside);
+        assert_eq!(
+            cells(&heat_map_svg(&a, (10, 10), &values, &scale, "t", &[])),
+            100
+        );
+        // The rectangle is drawn as before: a rect, no polygon.
+        assert!(
+            !snapshot_svg(
+                &a,
+                &Plume::new(&a, rand::SeedableRng::seed_from_u64(1)),
+                &[]
+            )
+            .contains("<polygon")
+        );
+    }
+}

@@ -369,3 +369,40 @@ fn a_sensor_mount_in_the_toml_places_the_sensor_without_a_urdf_link() {
     let e = load_text(&bare, params).unwrap_err().to_string();
     assert!(e.contains("sensor_mount.xyz_m"), "{e}");
 }
+
+#[test]
+fn a_wrong_chassis_link_or_wheel_joint_lists_what_the_urdf_has() {
+    let mut p = shipped_params();
+    p.chassis_link = Some("chassis".into());
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(
+        msg.contains("test.toml")
+            && msg.contains("chassis_link")
+            && msg.contains("test.urdf has no link `chassis`")
+            && msg.contains("the root is `base_link`"),
+        "{msg}"
+    );
+    let mut p = shipped_params();
+    p.wheel_joints = Some(
+        ["wheel_fl_joint", "wheel_fr_joint", "wheel_rl_joint", "rr"]
+            .map(String::from)
+            .to_vec(),
+    );
+    let msg = load_text(&shipped_urdf(), p).unwrap_err().to_string();
+    assert!(
+        msg.contains("wheel_joints")
+            && msg.contains("no joint `rr`")
+            && msg.contains("wheel_rr_joint"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_second_root_says_how_to_join_it() {
+    let urdf = shipped_urdf().replace("</robot>", "<link name=\"stray\"/></robot>");
+    let msg = load_text(&urdf, shipped_params()).unwrap_err().to_string();
+    assert!(
+        msg.contains("test.urdf") && msg.contains("stray") && msg.contains("fixed joint"),
+        "{msg}"
+    );
+}

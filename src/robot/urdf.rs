@@ -394,12 +394,12 @@ pub fn geometry_from_urdf(
         [one] => *one,
         [] => {
             return Err(not_mecanum(
-                "the joints form a loop: no root link to serve as the chassis".into(),
+                "the joints form a loop (every link is some joint's child): no root link to serve as the chassis; in the URDF, make the chassis link no joint's <child>".into(),
             ));
         }
         many => {
             return Err(not_mecanum(format!(
-                "the links form {} separate trees (roots {}): no single chassis",
+                "the links form {} separate trees (roots {}): no single chassis; in the URDF, join each extra root to the chassis with a fixed joint (<joint type=\"fixed\"> with <parent link=\"CHASSIS\"/> and <child link=\"ROOT\"/>)",
                 many.len(),
                 many.join(", ")
             )));
@@ -411,7 +411,11 @@ pub fn geometry_from_urdf(
                 return Err(RobotError::Invalid {
                     path: params_path.to_path_buf(),
                     field: "chassis_link".into(),
-                    problem: format!("the URDF has no link `{name}`"),
+                    problem: format!(
+                        "{} has no link `{name}`; write one of its links (the root is `{root}`): {}",
+                        path.display(),
+                        link_names(&links)
+                    ),
                 });
             }
             name.as_str()
@@ -484,7 +488,11 @@ pub fn geometry_from_urdf(
                         return Err(RobotError::Invalid {
                             path: params_path.to_path_buf(),
                             field: "wheel_joints".into(),
-                            problem: format!("the URDF has no joint `{n}`"),
+                            problem: format!(
+                                "{} has no joint `{n}`; its turning joints are: {}",
+                                path.display(),
+                                turning_joint_names(&urdf)
+                            ),
                         });
                     }
                 }
@@ -638,7 +646,7 @@ pub fn geometry_from_urdf(
             > 1
         {
             return Err(not_mecanum(format!(
-                "two wheels share the position ({:.3}, {:.3})",
+                "two wheels share the position ({:.3}, {:.3}) in the chassis frame: give each wheel joint its own <origin xyz> in the URDF, or name the four wheels in `wheel_joints` in the robot TOML",
                 w.x_m, w.y_m
             )));
         }
@@ -656,7 +664,7 @@ pub fn geometry_from_urdf(
         let names = links.keys().copied().collect::<Vec<_>>().join(", ");
         return Err(not_mecanum(match &params.sensor_mount {
             Some(_) => format!(
-                "no link named `{sensor_link}` for `[sensor_mount] link` in the robot TOML (links: {names})"
+                "no link named `{sensor_link}` for `[sensor_mount] link` in the robot TOML; write one of the URDF's links there, `link = \"LINK\"` (links: {names})"
             ),
             None => format!(
                 "no link named `{sensor_link}` for the gas sensor (links: {names}); name the sensor's link with `sensor_link = \"LINK\"` in the robot TOML, or mount it on a link: `[sensor_mount]` with `link = \"base_link\"` and `xyz_m = [0.12, 0.0, 0.05]` (its offset in that link's frame, m)"
@@ -744,7 +752,7 @@ pub fn geometry_from_urdf(
         let link = links[chassis];
         let size = inertial_box(&link.inertial).ok_or_else(|| {
             not_mecanum(format!(
-                "no link has a <collision> shape, and the chassis `{chassis}` has no usable <inertial> to stand in for one"
+                "no link has a <collision> shape, and the chassis `{chassis}` has no usable <inertial> to stand in for one: add a <collision> box to `{chassis}` in the URDF, or an <inertial> with its mass and inertia"
             ))
         })?;
         notes.push(format!(
@@ -760,7 +768,7 @@ pub fn geometry_from_urdf(
     let footprint = convex_hull(pts);
     if footprint.len() < 3 {
         return Err(not_mecanum(
-            "the collision shapes have no area on the floor".into(),
+            "the collision shapes have no area on the floor (all on a line or a point, seen from above): give the chassis a <collision> box in the URDF, or state a mesh's box with `mesh_box.LINK = [x, y, z]` in the robot TOML".into(),
         ));
     }
 
@@ -813,4 +821,29 @@ fn order_wheels(wheels: Vec<WheelGeometry>) -> Result<Vec<WheelGeometry>, String
         slots[slot] = Some(w);
     }
     Ok(slots.into_iter().map(|w| w.expect("filled")).collect())
+}
+
+/// The links' names, sorted, for messages.
+fn link_names(links: &std::collections::BTreeMap<&str, &urdf_rs::Link>) -> String {
+    links.keys().copied().collect::<Vec<_>>().join(", ")
+}
+
+/// The names of the URDF's continuous and revolute joints, for messages.
+fn turning_joint_names(urdf: &urdf_rs::Robot) -> String {
+    let names: Vec<&str> = urdf
+        .joints
+        .iter()
+        .filter(|j| {
+            matches!(
+                j.joint_type,
+                urdf_rs::JointType::Continuous | urdf_rs::JointType::Revolute
+            )
+        })
+        .map(|j| j.name.as_str())
+        .collect();
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
 }

@@ -23,7 +23,9 @@ use crate::robot::{ContactReport, Feedforward, MecanumDrive, MotorParams, Robot}
 #[non_exhaustive]
 pub enum WorldError {
     /// The robot's footprint at the start pose intersects a wall or an obstacle.
-    #[error("{arena}: start pose ({x:.3}, {y:.3}) puts the robot's footprint into {what}")]
+    #[error(
+        "{arena}: start pose ({x:.3}, {y:.3}) puts the robot's footprint into {what}: in the arena file, move that [[start]]'s x_m and y_m until the footprint (`cpt-arena robot show` draws it) is clear of it"
+    )]
     StartOverlaps {
         /// The arena, as [`Arena::display_origin`] names it.
         arena: String,
