@@ -52,6 +52,33 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
+//! `[field]` may instead be a rectangle turned counter-clockwise about its centre (the four keys
+//! above and `angle_deg`) or a simple polygon, its vertices in metres counter-clockwise and not
+//! closed (then without the four keys); either is written out as `polygon_m`:
+//!
+//! ```
+//! # let lab = |field: &str| format!("name = \"lab\"\nsuccess_radius_m = 0.25\ntime_limit_s = 300.0\n{field}\n[source]\nx_m = 0.0\ny_m = 0.0\n[[start]]\nx_m = 1.0\ny_m = 0.0\nheading_rad = 3.14\n[wind]\nspeed_mps = 0.85\ndirection_rad = 0.0\n[emission]\nperiod_s = 1.0\nopen_s = 0.2\n");
+//! let turned = r#"
+//! [field]
+//! x_min_m = -0.15
+//! x_max_m = 1.65
+//! y_min_m = -0.675
+//! y_max_m = 0.675
+//! angle_deg = 10.0            # degrees, about the rectangle's centre
+//! boundary = "open"
+//! "#;
+//! let polygon = r#"
+//! [field]
+//! polygon_m = [[0.0, -0.675], [1.65, -0.675], [1.65, 0.675], [0.0, 0.675], [-0.15, 0.0]]
+//! boundary = "walls"
+//! "#;
+//! let a = cpt_arena::arena::Arena::from_toml_str(&lab(turned), "turned.toml")?;
+//! assert!((a.field.area_m2() - 1.8 * 1.35).abs() < 1e-9);
+//! let b = cpt_arena::arena::Arena::from_toml_str(&lab(polygon), "polygon.toml")?;
+//! assert_eq!(b.field.vertices().len(), 5);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # Robot TOML (beside the URDF)
 //!
 //! What URDF cannot hold. `urdf` is relative to the TOML; `[sensor]` may be left out (the

@@ -582,8 +582,8 @@ mod tests {
         assert!((f.diameter_m() - 1.8f64.hypot(1.35)).abs() < 1e-12);
         let (cx, cy) = (0.75, 0.0);
         assert!(f.contains(cx, cy));
-        // 0.8 m along the turned long axis is inside, 0.8 m along the world x axis is not
-        // covered by the rotated short side... check one point each side of a turned edge.
+        // One point each side of each turned edge: 0.9 m along the turned long axis, 0.675 m
+        // along the turned short one.
         let (s, c) = 30f64.to_radians().sin_cos();
         let along = |d: f64, e: f64| (cx + c * d - s * e, cy + s * d + c * e);
         let (x, y) = along(0.89, 0.0);

@@ -212,21 +212,24 @@ impl Outline {
     }
 
     /// Where a filament that stepped from inside (px, py) to outside (nx, ny) ends: mirrored
-    /// back across a reflecting edge (kept where it was if the mirror image is outside too,
-    /// near a corner), or None when it left through the outlet.
+    /// back across each reflecting edge it crossed (twice at a corner, as the rectangle mirrors
+    /// x and then y), or None when it left through the outlet. A point still outside after a
+    /// few mirrors (a step longer than a narrow spike of the field) stays where it was.
     fn bounce(&self, px: f64, py: f64, nx: f64, ny: f64) -> Option<(f64, f64)> {
-        let k = self.crossed(px, py, nx, ny);
-        if !self.reflect[k] {
-            return None;
+        let (mut mx, mut my) = (nx, ny);
+        for _ in 0..4 {
+            let k = self.crossed(px, py, mx, my);
+            if !self.reflect[k] {
+                return None;
+            }
+            let e = &self.edges[k];
+            let d = e.outside_m(mx, my);
+            (mx, my) = (mx - 2.0 * d * e.normal[0], my - 2.0 * d * e.normal[1]);
+            if self.contains(mx, my) {
+                return Some((mx, my));
+            }
         }
-        let e = &self.edges[k];
-        let d = e.outside_m(nx, ny);
-        let (mx, my) = (nx - 2.0 * d * e.normal[0], ny - 2.0 * d * e.normal[1]);
-        Some(if self.contains(mx, my) {
-            (mx, my)
-        } else {
-            (px, py)
-        })
+        Some((px, py))
     }
 }
 
@@ -535,7 +538,13 @@ impl Plume {
                 }
                 let r2 = self.r2[i] + grow;
                 self.r2[i] = r2;
-                if gone || nx < x0 || nx > x1 || ny < y0 || ny > y1 {
+                if gone
+                    || nx < x0
+                    || nx > x1
+                    || ny < y0
+                    || ny > y1
+                    || self.outline.as_ref().is_some_and(|o| !o.contains(nx, ny))
+                {
                     left += 1;
                     nx = f64::NAN;
                 } else if r2 > r2_max {
