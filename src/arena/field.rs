@@ -486,8 +486,7 @@ impl TryFrom<FieldFile> for Field {
             let [x0, x1, y0, y1] = rect.map(|(_, v)| v.unwrap_or(f64::NAN));
             match f.angle_deg {
                 // Zero is the plain rectangle, so that `angle_deg = 0` changes nothing.
-                None => Field::rectangle(x0, x1, y0, y1, f.boundary),
-                Some(a) if a == 0.0 => Field::rectangle(x0, x1, y0, y1, f.boundary),
+                None | Some(0.0) => Field::rectangle(x0, x1, y0, y1, f.boundary),
                 Some(a) if !a.is_finite() => {
                     return Err(format!(
                         "[field] angle_deg must be a finite number of degrees, got {a}"
