@@ -117,3 +117,53 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
         "the turned arena differs beyond sampling noise (level {LEVEL}): {failures:?}"
     );
 }
+
+#[test]
+fn the_shipped_turned_arena_runs_every_controller_and_its_replay_carries_the_outline() {
+    let path = root().join("arenas/robot-open-turned30.toml");
+    let arena = Arena::load(&path).unwrap();
+    assert!(!arena.field.is_rectangle());
+    let s = &arena.starts[0];
+    assert!((arena.distance_to_source(s.x_m, s.y_m) - 1.5).abs() < 1e-12);
+    for kind in [
+        ControllerKind::Gp,
+        ControllerKind::Pmoth,
+        ControllerKind::Casting,
+        ControllerKind::Random,
+    ] {
+        let model = root().join("robots/moth-gp.json");
+        let setup = Setup::load_with_model(
+            &path,
+            &root().join("robots/mecanum.urdf"),
+            kind,
+            (kind == ControllerKind::Gp).then_some(model.as_path()),
+            None,
+        )
+        .unwrap();
+        let r = setup.run(3, 0, false).unwrap().result;
+        assert!(
+            r.end_time_s > 0.0 && r.path_length_m > 0.0,
+            "{kind:?}: {r:?}"
+        );
+        // Left the field: the end lies outside the turned outline, not merely its box.
+        if r.outcome == Outcome::LeftField {
+            assert!(
+                !arena.field.contains(r.end.x_m, r.end.y_m),
+                "{kind:?}: {:?}",
+                r.end
+            );
+        }
+    }
+    // What the viewer draws: the outline, not the box.
+    let shape = cpt_arena::experiment::replay::ArenaShape::of(&arena);
+    assert_eq!(shape.polygon_m.as_ref(), arena.field.polygon_m.as_ref());
+    let json = serde_json::to_string(&shape).unwrap();
+    assert!(json.contains("\"polygon_m\""), "{json}");
+    let plain = Arena::load(root().join("arenas/robot-open.toml")).unwrap();
+    let json =
+        serde_json::to_string(&cpt_arena::experiment::replay::ArenaShape::of(&plain)).unwrap();
+    assert!(
+        !json.contains("polygon_m"),
+        "the rectangle's replay is unchanged: {json}"
+    );
+}

@@ -110,6 +110,16 @@ mod tests {
     }
 
     #[test]
+    fn a_turned_field_costs_what_the_unturned_one_does() {
+        // The estimate follows the field's diameter, not its bounding box (which a turn grows).
+        let a = arena();
+        let t = a.turned_about_source(0.6);
+        assert!(t.field.width_m() * t.field.height_m() > 1.2 * a.field.area_m2());
+        let (ca, ct) = (trial_cpu_s(&a), trial_cpu_s(&t));
+        assert!((ca - ct).abs() < 1e-9 * ca, "{ca} against {ct}");
+    }
+
+    #[test]
     fn the_smallest_step_and_a_day_long_trial_add_up() {
         let mut a = arena();
         a.steps.physics_s = 1e-4;
