@@ -624,3 +624,45 @@ fn a_turned_field_keeps_its_plume_turned_walls_and_outlet_included() {
         assert!(seen > 0.0, "{name}: the probes saw nothing");
     }
 }
+
+#[test]
+fn no_filament_leaves_an_l_shaped_walled_field_except_through_its_outlet() {
+    // A non-convex walled field (robot-open's 1.8 x 1.35 m with the upwind top corner cut
+    // away), fan along +x: the outlet edges are those facing downwind; everywhere else the
+    // filaments are mirrored back, so every live filament is inside the outline, and some leave.
+    use cpt_arena::arena::{Boundary, Field};
+    let mut a = arena("robot-open");
+    a.field = Field::polygon(
+        vec![
+            [-0.15, -0.675],
+            [1.65, -0.675],
+            [1.65, 0.675],
+            [0.6, 0.675],
+            [0.6, 0.3],
+            [-0.15, 0.3],
+        ],
+        Boundary::Walls,
+    );
+    a.validate().unwrap();
+    let mut p = Plume::from_seed(&a, 4);
+    let dt = a.steps.plume_s;
+    let mut most = 0;
+    for _ in 0..(15.0 / dt) as usize {
+        p.step(dt);
+        let f = p.filaments();
+        most = most.max(f.x_m.len());
+        for i in 0..f.x_m.len() {
+            assert!(
+                a.field.contains(f.x_m[i], f.y_m[i]),
+                "a filament at ({}, {}) is outside the L",
+                f.x_m[i],
+                f.y_m[i]
+            );
+        }
+    }
+    assert!(most > 10, "the plume never grew: {most}");
+    assert!(
+        p.counts().left > 0,
+        "no filament ever left through the outlet"
+    );
+}

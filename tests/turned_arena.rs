@@ -4,7 +4,7 @@
 //! mean final distance to the source (Student's t-test), which still says something for a
 //! controller that never succeeds there (Casting).
 //!
-//! Slow (800 trials per angle); run it in release mode:
+//! Slow (800 trials per arena and angle, robot-open and robot-obstacle); run it in release:
 //!   cargo test --release --test turned_arena -- --ignored --nocapture
 //! `TURNED_TRIALS` (default 200) sets the trials per controller and arena, `TURNED_ANGLES_DEG`
 //! (default "30,137") the angles.
@@ -21,7 +21,8 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Level of each controller's test: 1 % for the family of four (Bonferroni).
+/// Level of each test: 1 % for the four controllers of one arena, turned by one angle, and one
+/// measure (Bonferroni).
 const LEVEL: f64 = 0.01 / 4.0;
 /// The master seed of both arenas' trials (the same seeds face the same plume, turned).
 const MASTER: u64 = 19;
@@ -58,23 +59,30 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
         .split(',')
         .map(|a| a.trim().parse().unwrap())
         .collect();
-    let base_path = root().join("arenas/robot-open.toml");
-    let base = Arena::load(&base_path).unwrap();
     let tmp = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
-    for kind in [
-        ControllerKind::Gp,
-        ControllerKind::Pmoth,
-        ControllerKind::Casting,
-        ControllerKind::Random,
-    ] {
+    // robot-open, and robot-obstacle for an obstacle that turns with the rest.
+    for (name, kind) in ["robot-open", "robot-obstacle"]
+        .into_iter()
+        .flat_map(|name| {
+            [
+                ControllerKind::Gp,
+                ControllerKind::Pmoth,
+                ControllerKind::Casting,
+                ControllerKind::Random,
+            ]
+            .map(|kind| (name, kind))
+        })
+    {
+        let base_path = root().join(format!("arenas/{name}.toml"));
+        let base = Arena::load(&base_path).unwrap();
         let base_runs = outcomes(&base_path, kind, n);
         let unturned: Vec<bool> = base_runs.iter().map(|r| r.0).collect();
         let d0: Vec<f64> = base_runs.iter().map(|r| r.1).collect();
         let k0 = unturned.iter().filter(|s| **s).count() as u64;
         for &deg in &angles {
             let turned = base.turned_about_source(deg.to_radians());
-            let path = tmp.path().join(format!("turned{deg}.toml"));
+            let path = tmp.path().join(format!("{name}-turned{deg}.toml"));
             std::fs::write(&path, turned.to_toml_string()).unwrap();
             let runs = outcomes(&path, kind, n);
             let t: Vec<bool> = runs.iter().map(|r| r.0).collect();
@@ -92,7 +100,7 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
             let only_base = unturned.iter().zip(&t).filter(|(a, b)| **a && !**b).count();
             let only_turned = unturned.iter().zip(&t).filter(|(a, b)| !**a && **b).count();
             eprintln!(
-                "{kind:?}: unturned {k0}/{n} ({:.3}), turned {deg} deg {k1}/{n} ({:.3}); Fisher two-sided p = {p:.3}; seeds that succeed in one only: {only_base} unturned, {only_turned} turned; mean final distance {:.3} against {:.3} m, t-test p = {p_distance:.3}",
+                "{name} {kind:?}: unturned {k0}/{n} ({:.3}), turned {deg} deg {k1}/{n} ({:.3}); Fisher two-sided p = {p:.3}; seeds that succeed in one only: {only_base} unturned, {only_turned} turned; mean final distance {:.3} against {:.3} m, t-test p = {p_distance:.3}",
                 k0 as f64 / n as f64,
                 k1 as f64 / n as f64,
                 mean(&d0),
@@ -100,12 +108,12 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
             );
             if p < LEVEL {
                 failures.push(format!(
-                    "{kind:?} at {deg} deg: {k0}/{n} against {k1}/{n} successes, p = {p:.4}"
+                    "{name} {kind:?} at {deg} deg: {k0}/{n} against {k1}/{n} successes, p = {p:.4}"
                 ));
             }
             if p_distance < LEVEL {
                 failures.push(format!(
-                    "{kind:?} at {deg} deg: mean final distance {:.3} against {:.3} m, p = {p_distance:.4}",
+                    "{name} {kind:?} at {deg} deg: mean final distance {:.3} against {:.3} m, p = {p_distance:.4}",
                     mean(&d0),
                     mean(&d1)
                 ));

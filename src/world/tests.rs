@@ -280,3 +280,63 @@ fn a_turned_walled_field_stops_the_robot_at_its_turned_wall() {
         Ok(_) => panic!("the start overlaps a turned wall"),
     }
 }
+
+#[test]
+fn an_l_shaped_walled_field_holds_the_robot_at_its_inner_corner() {
+    // The 2 m square with its top-right quarter cut away: the walls of the notch meet at a
+    // reflex corner (1, 1), where the slabs stop at the vertex instead of running on into the
+    // field.
+    let r = robot();
+    let front = r
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    let l = crate::arena::Field::polygon(
+        vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 2.0],
+            [0.0, 2.0],
+        ],
+        Boundary::Walls,
+    );
+    let mut a = free_floor(1.0, 0.005);
+    a.field = l;
+    a.source.x_m = 0.3;
+    a.source.y_m = 0.3;
+    let run = |start: (f64, f64), v: BodyVelocity, secs: f64| {
+        let mut arena = a.clone();
+        arena.starts[0] = Pose2 {
+            x_m: start.0,
+            y_m: start.1,
+            heading_rad: 0.0,
+        };
+        arena.validate().unwrap();
+        let mut w = World::new(&arena, &r, arena.starts[0]).unwrap();
+        w.command(v);
+        let mut path = Vec::new();
+        for _ in 0..arena.steps.physics_steps_in(secs) {
+            w.step();
+            path.push(w.pose());
+        }
+        path
+    };
+    // Along +x in the upper arm: stopped by the notch's wall x = 1.
+    let end = *run((0.5, 1.5), BodyVelocity::new(0.3, 0.0, 0.0), 4.0)
+        .last()
+        .unwrap();
+    assert!((end.x_m + front - 1.0).abs() < 0.02, "{end:?}");
+    // Sideways (+y) in the right arm: stopped by the notch's floor y = 1.
+    let path = run((1.5, 0.5), BodyVelocity::new(0.0, 0.3, 0.0), 4.0);
+    let end = *path.last().unwrap();
+    assert!(end.y_m < 1.0 - 0.05 && end.y_m > 0.8, "{end:?}");
+    // Diagonally into the reflex corner: the centre never enters the notch.
+    for p in run((0.5, 0.5), BodyVelocity::new(0.25, 0.25, 0.0), 6.0) {
+        assert!(!(p.x_m > 1.0 && p.y_m > 1.0), "in the notch at {p:?}");
+        assert!(a.field.contains(p.x_m, p.y_m), "left the field at {p:?}");
+    }
+}
