@@ -417,3 +417,58 @@ fn a_tunnel_view_re_simulates_trials_that_sensed_the_recorded_odour() {
             .is_file()
     );
 }
+
+#[test]
+fn a_turned_field_is_drawn_as_its_outline_in_headless_chromium() {
+    // Issue 19: the viewer draws a turned field's outline (its replay carries polygon_m); the
+    // page loads without script errors and differs from the same trial drawn in its box.
+    let Some(exe) = chromium() else {
+        assert!(
+            std::env::var_os("CPT_ARENA_REQUIRE_BROWSER").is_none(),
+            "CPT_ARENA_REQUIRE_BROWSER is set but no Chromium was found"
+        );
+        eprintln!("skipped: no Chromium on PATH (apt-get install chromium; .ci/run does)");
+        return;
+    };
+    let browser = Browser {
+        exe,
+        profile: tempfile::tempdir().unwrap(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-browser");
+    std::fs::create_dir_all(&shots).unwrap();
+    let dir = tmp.path().join("turned");
+    let d = dir.to_str().unwrap();
+    ok(&run(&[
+        "run",
+        "--arena",
+        "arenas/robot-open-turned30.toml",
+        "--controller",
+        "random",
+        "--seed",
+        "1",
+        "--out",
+        d,
+    ]));
+    ok(&run(&["view", d]));
+    let page = dir.join("view.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(
+        html.contains("\"polygon_m\""),
+        "the page's data has no outline"
+    );
+    assert_ok(&browser.status(&page, "#t=0"), "turned page");
+    let with_outline = browser.screenshot(&page, "#t=0", &shots.join("turned-start.png"));
+    // The same page with the outline taken out of its data draws the box instead.
+    let boxed = dir.join("boxed.html");
+    let start = html.find("\"polygon_m\"").unwrap();
+    let end = start + html[start..].find("]],").unwrap() + 3;
+    std::fs::write(&boxed, format!("{}{}", &html[..start], &html[end..])).unwrap();
+    assert_ok(&browser.status(&boxed, "#t=0"), "boxed page");
+    let without = browser.screenshot(&boxed, "#t=0", &shots.join("turned-boxed.png"));
+    assert!(
+        with_outline.differing_pixels(&without) > 500,
+        "the outline is not drawn: {} pixels differ",
+        with_outline.differing_pixels(&without)
+    );
+}

@@ -574,9 +574,19 @@ fn outside_hint(f: &Field) -> String {
             f.x_min_m, f.x_max_m, f.y_min_m, f.y_max_m
         )
     } else {
+        // At most eight vertices: a long outline would drown the message.
         let v = f.vertices();
-        let list: Vec<String> = v.iter().map(|p| format!("({}, {})", p[0], p[1])).collect();
-        format!("the polygon {}", list.join(", "))
+        let list: Vec<String> = v
+            .iter()
+            .take(8)
+            .map(|p| format!("({}, {})", p[0], p[1]))
+            .collect();
+        let more = if v.len() > 8 {
+            format!(", ... ({} vertices)", v.len())
+        } else {
+            String::new()
+        };
+        format!("the polygon {}{more}", list.join(", "))
     };
     format!(" ({shape}): move it inside, or enlarge [field]")
 }
