@@ -204,3 +204,35 @@ fn the_agent_moves_within_its_limits() {
     );
     assert!(moved > 0.9 * agent.max_speed_mps * 2.0, "{moved} m in 2 s");
 }
+
+#[test]
+fn a_turned_tunnel_stops_the_agent_at_its_turned_wall() {
+    // Issue 19: the tunnel turned 0.5 rad about its source (a polygon field): start 2, on the
+    // wall line, strafing into the wall, stays put one body radius inside the turned wall,
+    // as in the unturned tunnel.
+    let base = tunnel("tunnel-open", 10.0);
+    let angle: f64 = 0.5;
+    let arena = base.turned_about_source(angle);
+    arena.validate().unwrap();
+    let radius = PointAgent::default().body_radius_m;
+    let r = run(
+        &arena,
+        &mut Constant(BodyVelocity::new(0.0, -0.03, 0.0)),
+        2,
+        1,
+    );
+    assert_eq!(r.outcome, Outcome::Timeout);
+    // Back in the tunnel's own frame.
+    let (ox, oy) = (base.source.x_m, base.source.y_m);
+    let (s, c) = angle.sin_cos();
+    let (dx, dy) = (r.end.x_m - ox, r.end.y_m - oy);
+    let (x, y) = (ox + c * dx + s * dy, oy - s * dx + c * dy);
+    assert!(
+        (y - (base.field.y_max_m - radius)).abs() < 1e-9,
+        "({x}, {y})"
+    );
+    assert!((x - base.starts[2].x_m).abs() < 1e-6, "({x}, {y})");
+    for row in &r.trajectory {
+        assert!(arena.field.contains(row.x_m, row.y_m), "{row:?}");
+    }
+}
