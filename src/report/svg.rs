@@ -280,18 +280,20 @@ fn draw_cells(
         String::new()
     };
     // Crisp edges: no hairline seams between neighbouring cells.
-    out.push_str("<g shape-rendering=\"crispEdges\">\n");
+    if f.is_rectangle() {
+        out.push_str("<g shape-rendering=\"crispEdges\">\n");
+    } else {
+        // A turned or polygon field: the grid covers its box; the cells are clipped to the
+        // outline.
+        let _ = writeln!(
+            out,
+            r#"<defs><clipPath id="field-outline"><polygon points="{}"/></clipPath></defs>"#,
+            field_points(fr, arena)
+        );
+        out.push_str("<g shape-rendering=\"crispEdges\" clip-path=\"url(#field-outline)\">\n");
+    }
     for j in 0..ny {
         for i in 0..nx {
-            // A turned or polygon field: only the cells whose centre lies in it.
-            if !f.is_rectangle()
-                && !f.contains(
-                    f.x_min_m + (i as f64 + 0.5) * f.width_m() / nx as f64,
-                    f.y_min_m + (j as f64 + 0.5) * f.height_m() / ny as f64,
-                )
-            {
-                continue;
-            }
             let _ = writeln!(
                 out,
                 r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{}"{opacity}/>"#,
@@ -768,7 +770,7 @@ mod tests {
     }
 
     #[test]
-    fn a_turned_field_is_drawn_as_its_outline_and_cells_outside_it_are_blank() {
+    fn a_turned_field_is_drawn_as_its_outline_and_its_cells_are_clipped_to_it() {
         let a = robot_open();
         let t = a.turned_about_source(30f64.to_radians());
         let plume = Plume::new(&t, rand::SeedableRng::seed_from_u64(1));
@@ -782,7 +784,7 @@ mod tests {
         let fr = Frame::new(&t);
         let [x, y] = t.field.vertices()[0];
         assert!(svg.contains(&format!("{:.1},{:.1}", fr.px(x), fr.py(y))));
-        // A 10 x 10 heat map over the box fills only the cells whose centre is in the field.
+        // A 10 x 10 heat map over the box is clipped to the outline.
         let values = vec![1.0; 100];
         let scale = ColourScale {
             lo: 0.0,
@@ -791,28 +793,13 @@ mod tests {
             meaning: "test",
         };
         let map = heat_map_svg(&t, (10, 10), &values, &scale, "t", &[]);
-        let inside = (0..100)
-            .filter(|k| {
-                let (i, j) = (k % 10, k / 10);
-                let f = &t.field;
-                f.contains(
-                    f.x_min_m + (i as f64 + 0.5) * f.width_m() / 10.0,
-                    f.y_min_m + (j as f64 + 0.5) * f.height_m() / 10.0,
-                )
-            })
-            .count();
-        assert!(inside > 40 && inside < 100, "{inside}");
-        // The cells are the first group's rects.
-        let cells = |s: &str| {
-            let g = s.find("<g shape-rendering").unwrap();
-            let end = g + s[g..].find("</g>").unwrap();
-            s[g..end].matches("<rect").count()
-        };
-        assert_eq!(cells(&map), inside);
-        assert_eq!(
-            cells(&heat_map_svg(&a, (10, 10), &values, &scale, "t", &[])),
-            100
-        );
+        assert!(map.contains(r#"clip-path="url(#field-outline)""#), "{map}");
+        assert!(map.contains(&format!(
+            r#"<clipPath id="field-outline"><polygon points="{}"/>"#,
+            field_points(&fr, &t)
+        )));
+        let unturned = heat_map_svg(&a, (10, 10), &values, &scale, "t", &[]);
+        assert!(!unturned.contains("clip-path"));
         // The rectangle is drawn as before: a rect, no polygon.
         assert!(
             !snapshot_svg(
