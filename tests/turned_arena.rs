@@ -4,7 +4,8 @@
 //! mean final distance to the source (Student's t-test), which still says something for a
 //! controller that never succeeds there (Casting).
 //!
-//! Slow (800 trials per arena and angle, robot-open and robot-obstacle); run it in release:
+//! Slow (800 trials per arena and angle; robot-open, robot-obstacle and robot-open with walls);
+//! run it in release:
 //!   cargo test --release --test turned_arena -- --ignored --nocapture
 //! `TURNED_TRIALS` (default 200) sets the trials per controller and arena, `TURNED_ANGLES_DEG`
 //! (default "30,137") the angles.
@@ -12,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use cpt_arena::arena::Arena;
+use cpt_arena::arena::{Arena, Boundary};
 use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided, student_t_test};
 use cpt_arena::experiment::{ControllerKind, Setup};
 use cpt_arena::trial::Outcome;
@@ -61,8 +62,9 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
         .collect();
     let tmp = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
-    // robot-open, and robot-obstacle for an obstacle that turns with the rest.
-    for (name, kind) in ["robot-open", "robot-obstacle"]
+    // robot-open; robot-obstacle, for an obstacle that turns with the rest; robot-open walled,
+    // for walls along the turned edges (the robot's colliders and the plume's mirrors).
+    for (name, kind) in ["robot-open", "robot-obstacle", "robot-walled"]
         .into_iter()
         .flat_map(|name| {
             [
@@ -74,8 +76,17 @@ fn a_turned_arena_gives_every_controller_the_same_success_rate() {
             .map(|kind| (name, kind))
         })
     {
-        let base_path = root().join(format!("arenas/{name}.toml"));
-        let base = Arena::load(&base_path).unwrap();
+        let (base, base_path) = if name == "robot-walled" {
+            let mut a = Arena::load(root().join("arenas/robot-open.toml")).unwrap();
+            a.field.boundary = Boundary::Walls;
+            a.name = name.into();
+            let path = tmp.path().join(format!("{name}.toml"));
+            std::fs::write(&path, a.to_toml_string()).unwrap();
+            (a, path)
+        } else {
+            let path = root().join(format!("arenas/{name}.toml"));
+            (Arena::load(&path).unwrap(), path)
+        };
         let base_runs = outcomes(&base_path, kind, n);
         let unturned: Vec<bool> = base_runs.iter().map(|r| r.0).collect();
         let d0: Vec<f64> = base_runs.iter().map(|r| r.1).collect();
