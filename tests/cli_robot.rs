@@ -342,4 +342,25 @@ fn a_xacro_robot_is_expanded_with_xacro_on_the_path_and_refused_without_it() {
         .output()
         .unwrap();
     assert_refused(&o, &["a xacro source, not a URDF", "my.urdf.xacro >"]);
+    // a xacro that fails (a `$(find PKG)` outside ROS): its message, and how to expand it
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\necho \"error: substitution args not supported: No module named 'ament_index_python'\" >&2\nexit 2\n",
+    )
+    .unwrap();
+    let o = bin()
+        .args(["robot", "show", "--robot", source.to_str().unwrap()])
+        .env("PATH", &with)
+        .output()
+        .unwrap();
+    assert_refused(
+        &o,
+        &[
+            "my.urdf.xacro",
+            "ament_index_python",
+            "a ROS workspace",
+            "my.urdf.xacro > ",
+            "my.urdf to --robot",
+        ],
+    );
 }

@@ -94,14 +94,19 @@ impl Robot {
                     cause,
                 })?;
             if !out.status.success() {
+                // Most often a `$(find PKG)` or an include that only a ROS workspace resolves.
+                let expanded = urdf::expanded_name(&urdf_path);
                 return Err(RobotError::Urdf {
                     path: urdf_path.clone(),
                     message: format!(
-                        "`{} {}` failed ({}): {}",
+                        "`{} {}` failed ({}): {}; expand it where what it includes is found (for `$(find PKG)`, a ROS workspace with those packages): `xacro {} > {}`, then give {} to --robot",
                         xacro.display(),
                         urdf_path.display(),
                         out.status,
-                        crate::util::shorten_lines(String::from_utf8_lossy(&out.stderr).trim())
+                        crate::util::shorten_lines(String::from_utf8_lossy(&out.stderr).trim()),
+                        urdf_path.display(),
+                        expanded.display(),
+                        expanded.display()
                     ),
                 });
             }

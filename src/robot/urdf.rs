@@ -306,6 +306,17 @@ fn xacro_markup(text: &str) -> Option<(usize, String)> {
     })
 }
 
+/// Where a xacro source's expansion goes: `robot.urdf.xacro` -> `robot.urdf`, `robot.xacro` ->
+/// `robot.urdf`.
+pub(crate) fn expanded_name(path: &Path) -> std::path::PathBuf {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    if stem.ends_with(".urdf") {
+        path.with_file_name(stem.as_ref())
+    } else {
+        path.with_extension("urdf")
+    }
+}
+
 /// Builds the planar geometry from URDF text. `path` names the file in errors.
 pub fn geometry_from_urdf(
     text: &str,
@@ -314,16 +325,9 @@ pub fn geometry_from_urdf(
     params_path: &Path,
 ) -> Result<RobotGeometry, RobotError> {
     if let Some((line, excerpt)) = xacro_markup(text) {
-        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
-        // `robot.urdf.xacro` -> `robot.urdf`, `robot.xacro` -> `robot.urdf`
-        let expanded = if stem.ends_with(".urdf") {
-            path.with_file_name(stem.as_ref())
-        } else {
-            path.with_extension("urdf")
-        };
         return Err(RobotError::Xacro {
             path: path.to_path_buf(),
-            expanded,
+            expanded: expanded_name(path),
             line,
             excerpt,
         });
