@@ -129,17 +129,25 @@ pub fn colour(t: f64) -> String {
 
 /// The field's edge (thick for walls), obstacles, source, probes and the wind arrow.
 pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64, f64)]) {
-    let _ = writeln!(
-        out,
-        r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{}"/>"#,
-        fr.w,
-        fr.h,
-        if arena.field.boundary == crate::arena::Boundary::Walls {
-            3
-        } else {
-            1
-        }
-    );
+    let stroke = if arena.field.boundary == crate::arena::Boundary::Walls {
+        3
+    } else {
+        1
+    };
+    if arena.field.is_rectangle() {
+        let _ = writeln!(
+            out,
+            r#"<rect x="{MARGIN_PX}" y="{MARGIN_PX}" width="{:.1}" height="{:.1}" fill="none" stroke="black" stroke-width="{stroke}"/>"#,
+            fr.w, fr.h,
+        );
+    } else {
+        // A turned or polygon field: its outline, inside the frame of its bounding box.
+        let _ = writeln!(
+            out,
+            r#"<polygon class="field" points="{}" fill="none" stroke="black" stroke-width="{stroke}"/>"#,
+            field_points(fr, arena)
+        );
+    }
     for o in &arena.obstacles {
         match *o {
             Obstacle::Circle { x_m, y_m, radius_m } => {
@@ -195,6 +203,16 @@ pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64
         arena.wind.speed_mps
     );
     let f = &arena.field;
+    if !f.is_rectangle() {
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">polygon of {} vertices, {:.2} m², in</text>"#,
+            MARGIN_PX + fr.w - 225.0,
+            MARGIN_PX + fr.h + 34.0,
+            f.vertices().len(),
+            f.area_m2()
+        );
+    }
     let _ = writeln!(
         out,
         r#"<text x="{:.1}" y="{:.1}">x {:.2}..{:.2} m, y {:.2}..{:.2} m</text>"#,
@@ -205,6 +223,17 @@ pub fn draw_geometry(out: &mut String, fr: &Frame, arena: &Arena, probes: &[(f64
         f.y_min_m,
         f.y_max_m
     );
+}
+
+/// The field's outline as SVG `points` (page pixels).
+pub fn field_points(fr: &Frame, arena: &Arena) -> String {
+    arena
+        .field
+        .vertices()
+        .iter()
+        .map(|[x, y]| format!("{:.1},{:.1}", fr.px(*x), fr.py(*y)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A heat map of `values` on an `nx` x `ny` grid of cells covering the field (row-major from
@@ -251,7 +280,18 @@ fn draw_cells(
         String::new()
     };
     // Crisp edges: no hairline seams between neighbouring cells.
-    out.push_str("<g shape-rendering=\"crispEdges\">\n");
+    if f.is_rectangle() {
+        out.push_str("<g shape-rendering=\"crispEdges\">\n");
+    } else {
+        // A turned or polygon field: the grid covers its box; the cells are clipped to the
+        // outline.
+        let _ = writeln!(
+            out,
+            r#"<defs><clipPath id="field-outline"><polygon points="{}"/></clipPath></defs>"#,
+            field_points(fr, arena)
+        );
+        out.push_str("<g shape-rendering=\"crispEdges\" clip-path=\"url(#field-outline)\">\n");
+    }
     for j in 0..ny {
         for i in 0..nx {
             let _ = writeln!(
@@ -715,4 +755,59 @@ pub fn side_by_side(parts: &[String]) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot_open() -> Arena {
+        Arena::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/arenas/robot-open.toml"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn a_turned_field_is_drawn_as_its_outline_and_its_cells_are_clipped_to_it() {
+        let a = robot_open();
+        let t = a.turned_about_source(30f64.to_radians());
+        let plume = Plume::new(&t, rand::SeedableRng::seed_from_u64(1));
+        let svg = snapshot_svg(&t, &plume, &[]);
+        assert!(
+            svg.contains(r#"<polygon class="field""#),
+            "no outline drawn"
+        );
+        assert!(svg.contains("polygon of 4 vertices, 2.43 m²"), "{svg}");
+        // The outline's corners are the turned rectangle's, on the page.
+        let fr = Frame::new(&t);
+        let [x, y] = t.field.vertices()[0];
+        assert!(svg.contains(&format!("{:.1},{:.1}", fr.px(x), fr.py(y))));
+        // A 10 x 10 heat map over the box is clipped to the outline.
+        let values = vec![1.0; 100];
+        let scale = ColourScale {
+            lo: 0.0,
+            hi: 1.0,
+            unit: "ppm",
+            meaning: "test",
+        };
+        let map = heat_map_svg(&t, (10, 10), &values, &scale, "t", &[]);
+        assert!(map.contains(r#"clip-path="url(#field-outline)""#), "{map}");
+        assert!(map.contains(&format!(
+            r#"<clipPath id="field-outline"><polygon points="{}"/>"#,
+            field_points(&fr, &t)
+        )));
+        let unturned = heat_map_svg(&a, (10, 10), &values, &scale, "t", &[]);
+        assert!(!unturned.contains("clip-path"));
+        // The rectangle is drawn as before: a rect, no polygon.
+        assert!(
+            !snapshot_svg(
+                &a,
+                &Plume::new(&a, rand::SeedableRng::seed_from_u64(1)),
+                &[]
+            )
+            .contains("<polygon")
+        );
+    }
 }

@@ -290,3 +290,104 @@ fn near_a_wall_every_step_goes_through_rapier() {
         .fold(f64::MIN, f64::max);
     assert!((w.pose().x_m + front - 1.0).abs() < 0.01, "{:?}", w.pose());
 }
+
+#[test]
+fn a_turned_walled_field_stops_the_robot_at_its_turned_wall() {
+    // The 2 m walled square turned 30 degrees about its centre (where the robot starts): driving
+    // along the turned +x axis, the front stops at the turned wall 1 m away.
+    let r = robot();
+    let front = r
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    let angle = 30f64.to_radians();
+    let mut t = free_floor(1.0, 0.005);
+    t.field = crate::arena::Field::turned_rectangle(-1.0, 1.0, -1.0, 1.0, angle, Boundary::Walls);
+    t.source.x_m = -0.6 * angle.cos();
+    t.source.y_m = -0.6 * angle.sin();
+    t.starts[0].heading_rad = angle;
+    t.validate().unwrap();
+    let mut w = World::new(&t, &r, t.starts[0]).unwrap();
+    assert!((t.starts[0].heading_rad - angle).abs() < 1e-12);
+    w.command(BodyVelocity::new(0.3, 0.0, 0.0));
+    let mut reach: f64 = 0.0;
+    for _ in 0..t.steps.physics_steps_in(6.0) {
+        w.step();
+        let p = w.pose();
+        reach = reach.max(p.x_m * angle.cos() + p.y_m * angle.sin() + front);
+    }
+    assert!(
+        reach < 1.0 + 0.01 && reach > 1.0 - 0.03,
+        "front along the turned axis reached {reach} m; the wall is at 1 m"
+    );
+    // A start whose footprint crosses a turned wall is refused.
+    let mut bad = t.clone();
+    bad.starts[0].x_m = 0.98 * angle.cos();
+    bad.starts[0].y_m = 0.98 * angle.sin();
+    match World::new(&bad, &r, bad.starts[0]) {
+        Err(e) => assert!(e.to_string().contains("wall"), "{e}"),
+        Ok(_) => panic!("the start overlaps a turned wall"),
+    }
+}
+
+#[test]
+fn an_l_shaped_walled_field_holds_the_robot_at_its_inner_corner() {
+    // The 2 m square with its top-right quarter cut away: the walls of the notch meet at a
+    // reflex corner (1, 1), where the slabs stop at the vertex instead of running on into the
+    // field.
+    let r = robot();
+    let front = r
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max);
+    let l = crate::arena::Field::polygon(
+        vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 2.0],
+            [0.0, 2.0],
+        ],
+        Boundary::Walls,
+    );
+    let mut a = free_floor(1.0, 0.005);
+    a.field = l;
+    a.source.x_m = 0.3;
+    a.source.y_m = 0.3;
+    let run = |start: (f64, f64), v: BodyVelocity, secs: f64| {
+        let mut arena = a.clone();
+        arena.starts[0] = Pose2 {
+            x_m: start.0,
+            y_m: start.1,
+            heading_rad: 0.0,
+        };
+        arena.validate().unwrap();
+        let mut w = World::new(&arena, &r, arena.starts[0]).unwrap();
+        w.command(v);
+        let mut path = Vec::new();
+        for _ in 0..arena.steps.physics_steps_in(secs) {
+            w.step();
+            path.push(w.pose());
+        }
+        path
+    };
+    // Along +x in the upper arm: stopped by the notch's wall x = 1.
+    let end = *run((0.5, 1.5), BodyVelocity::new(0.3, 0.0, 0.0), 4.0)
+        .last()
+        .unwrap();
+    assert!((end.x_m + front - 1.0).abs() < 0.02, "{end:?}");
+    // Sideways (+y) in the right arm: stopped by the notch's floor y = 1.
+    let path = run((1.5, 0.5), BodyVelocity::new(0.0, 0.3, 0.0), 4.0);
+    let end = *path.last().unwrap();
+    assert!(end.y_m < 1.0 - 0.05 && end.y_m > 0.8, "{end:?}");
+    // Diagonally into the reflex corner: the centre never enters the notch.
+    for p in run((0.5, 0.5), BodyVelocity::new(0.25, 0.25, 0.0), 6.0) {
+        assert!(!(p.x_m > 1.0 && p.y_m > 1.0), "in the notch at {p:?}");
+        assert!(a.field.contains(p.x_m, p.y_m), "left the field at {p:?}");
+    }
+}
