@@ -4,7 +4,8 @@
 //! pair by pair in one run. The target (issue 21): the program's batch takes at most 1.5 x the
 //! built-in's wall time.
 //!
-//! Run: `cargo bench --bench external [TRIALS]` (default 200 trials per batch, 2 threads).
+//! Run: `cargo bench --bench external [TRIALS]` (default 200 trials per batch; the built-in on
+//! one thread per core, the program's batch on as many and on twice as many workers).
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -35,11 +36,11 @@ impl Controller for Upwind {
     }
 }
 
-fn time_batch(setup: &Setup, trials: u64) -> (f64, f64, u64) {
+fn time_batch(setup: &Setup, trials: u64, jobs: usize) -> (f64, f64, u64) {
     let dir = tempfile::tempdir().unwrap();
     let exp = Experiment::new(setup.inputs.clone(), 3, trials, Shard::WHOLE);
     let options = BatchOptions {
-        jobs: 2,
+        jobs,
         resume: false,
         record: false,
     };
@@ -91,21 +92,32 @@ fn main() {
         None,
     )
     .unwrap();
-    println!("robot-open, {trials} trials per batch, 2 threads, pairs timed in turn");
-    println!("pair  built-in s  external s  ratio  (simulated s, successes: built-in / external)");
-    let mut ratios = Vec::new();
-    for pair in 0..3 {
-        let (wb, sb, kb) = time_batch(&builtin, trials);
-        let (we, se, ke) = time_batch(&external, trials);
-        ratios.push(we / wb);
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    println!(
+        "robot-open, {trials} trials per batch, the built-in on --jobs {cores}, pairs timed in turn"
+    );
+    // The program's batch on as many workers as cores, and on twice as many (a worker waiting on
+    // its program's reply blocks in poll, so another could use the core meanwhile; measured
+    // here it does not pay: the extra processes switch more).
+    for jobs in [cores, 2 * cores] {
+        println!("external on --jobs {jobs}");
         println!(
-            "{pair:>4}  {wb:>10.2}  {we:>10.2}  {:>5.2}  ({sb:.0} / {se:.0} s, {kb} / {ke})",
-            we / wb
+            "pair  built-in s  external s  ratio  (simulated s, successes: built-in / external)"
+        );
+        let mut ratios = Vec::new();
+        for pair in 0..3 {
+            let (wb, sb, kb) = time_batch(&builtin, trials, cores);
+            let (we, se, ke) = time_batch(&external, trials, jobs);
+            ratios.push(we / wb);
+            println!(
+                "{pair:>4}  {wb:>10.2}  {we:>10.2}  {:>5.2}  ({sb:.0} / {se:.0} s, {kb} / {ke})",
+                we / wb
+            );
+        }
+        ratios.sort_by(f64::total_cmp);
+        println!(
+            "median ratio {:.2} (target: at most 1.5)",
+            ratios[ratios.len() / 2]
         );
     }
-    ratios.sort_by(f64::total_cmp);
-    println!(
-        "median ratio {:.2} (target: at most 1.5)",
-        ratios[ratios.len() / 2]
-    );
 }

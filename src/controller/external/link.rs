@@ -1,16 +1,19 @@
 //! The transport to an external controller program: a child process spoken to over its
-//! stdin/stdout (`--exec`), or a TCP connection (`--connect`). Reading runs on a thread of its
-//! own, so a silent program can only make a reply late (the caller's timeout), never hang the
-//! simulation. Writing is direct: in lockstep at most one message waits unread (the simulator
+//! stdin/stdout (`--exec`), or a TCP connection (`--connect`). Replies are read on the
+//! simulator's own thread after `poll(2)` says they have come, with a timeout, so a silent
+//! program can only make a reply late (the caller's timeout), never hang the simulation.
+//! Writing is direct too: in lockstep at most one message waits unread (the simulator
 //! sends the next only after the answer), far below a pipe's buffer, so a write cannot block
 //! on a program that stopped reading; a socket has a write timeout besides. A child's stderr is
 //! kept (its last lines) for the trial's row; the child is killed and reaped when the link is
 //! dropped.
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
+use std::os::fd::AsFd;
+
+use rustix::event::{PollFd, PollFlags, Timespec};
 use std::net::{TcpStream, ToSocketAddrs};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -20,12 +23,6 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 const STDERR_LINES: usize = 40;
 /// How long a program may take to exit after `bye` before it is killed.
 const EXIT_GRACE: Duration = Duration::from_secs(2);
-
-/// What the reader thread hands on.
-enum Incoming {
-    Line(String),
-    End(String),
-}
 
 /// What went wrong waiting for a line.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,10 +47,8 @@ struct StderrTail {
 pub struct Link {
     child: Option<Child>,
     out: Option<Box<dyn Write + Send>>,
-    incoming: Receiver<Incoming>,
+    incoming: LineReader,
     stderr: Option<Arc<Mutex<StderrTail>>>,
-    /// How the program's output ended, when [`Link::unasked`] saw it end.
-    ended: Option<String>,
     /// The program as the user named it (for messages).
     pub label: String,
 }
@@ -121,34 +116,77 @@ pub fn split_command(line: &str) -> Result<Vec<String>, String> {
     Ok(words)
 }
 
-/// Reads lines from `r` and hands them on until the end, an error or an over-long line.
-fn read_lines(r: impl Read, tx: Sender<Incoming>, what: &'static str) {
-    let mut r = BufReader::new(r);
-    let mut buf = Vec::new();
-    loop {
-        buf.clear();
-        let mut limited = (&mut r).take(MAX_LINE_BYTES as u64 + 1);
-        match limited.read_until(b'\n', &mut buf) {
-            Ok(0) => {
-                let _ = tx.send(Incoming::End(format!("the program closed its {what}")));
-                return;
-            }
-            Ok(_) if buf.last() != Some(&b'\n') && buf.len() > MAX_LINE_BYTES => {
-                let _ = tx.send(Incoming::End(format!(
-                    "the program wrote a line longer than {MAX_LINE_BYTES} bytes"
-                )));
-                return;
-            }
-            Ok(_) => {
-                let line = String::from_utf8_lossy(&buf).into_owned();
-                if tx.send(Incoming::Line(line)).is_err() {
-                    return;
+/// A program's output, read on the simulator's own thread: `poll(2)` waits for it with a
+/// timeout, so a silent program only makes a reply late, and no thread hands lines on (one
+/// context switch less per tick).
+struct LineReader {
+    source: Box<dyn ReadFd>,
+    /// Bytes read and not yet returned as lines.
+    pending: Vec<u8>,
+    /// How the output ended, once it has.
+    ended: Option<String>,
+    what: &'static str,
+}
+
+/// What a program's output is: readable, and a file descriptor to poll.
+trait ReadFd: Read + AsFd + Send {}
+impl<T: Read + AsFd + Send> ReadFd for T {}
+
+impl LineReader {
+    fn new(source: Box<dyn ReadFd>, what: &'static str) -> LineReader {
+        LineReader {
+            source,
+            pending: Vec::with_capacity(4096),
+            ended: None,
+            what,
+        }
+    }
+
+    /// The next whole line already read, if any.
+    fn take_line(&mut self) -> Option<String> {
+        let end = self.pending.iter().position(|&b| b == b'\n')?;
+        let line = String::from_utf8_lossy(&self.pending[..=end]).into_owned();
+        self.pending.drain(..=end);
+        Some(line)
+    }
+
+    /// Waits up to `wait` for output and reads what has come (or notes the end).
+    fn fill(&mut self, wait: Duration) {
+        if self.ended.is_some() {
+            return;
+        }
+        let ready = {
+            let mut fds = [PollFd::new(&self.source, PollFlags::IN)];
+            let timeout = Timespec {
+                tv_sec: wait.as_secs() as _,
+                tv_nsec: wait.subsec_nanos() as _,
+            };
+            match rustix::event::poll(&mut fds, Some(&timeout)) {
+                Ok(n) => n > 0,
+                // Interrupted by a signal (Ctrl-C): the caller looks at its stop flag.
+                Err(rustix::io::Errno::INTR) => false,
+                Err(e) => {
+                    self.ended = Some(format!("waiting on its {} failed: {e}", self.what));
+                    false
                 }
             }
-            Err(e) => {
-                let _ = tx.send(Incoming::End(format!("reading its {what} failed: {e}")));
-                return;
+        };
+        if !ready {
+            return;
+        }
+        let mut chunk = [0u8; 8192];
+        match self.source.read(&mut chunk) {
+            Ok(0) => self.ended = Some(format!("the program closed its {}", self.what)),
+            Ok(n) => {
+                self.pending.extend_from_slice(&chunk[..n]);
+                if self.pending.len() > MAX_LINE_BYTES && !self.pending.contains(&b'\n') {
+                    self.ended = Some(format!(
+                        "the program wrote a line longer than {MAX_LINE_BYTES} bytes"
+                    ));
+                }
             }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => self.ended = Some(format!("reading its {} failed: {e}", self.what)),
         }
     }
 }
@@ -173,8 +211,7 @@ impl Link {
             child.stdout.take().expect("piped stdout"),
             child.stderr.take().expect("piped stderr"),
         );
-        let (in_tx, incoming) = mpsc::channel();
-        std::thread::spawn(move || read_lines(stdout, in_tx, "stdout"));
+        let incoming = LineReader::new(Box::new(stdout), "stdout");
         let tail = Arc::new(Mutex::new(StderrTail::default()));
         let t = tail.clone();
         std::thread::spawn(move || {
@@ -194,7 +231,6 @@ impl Link {
             out: Some(Box::new(stdin)),
             incoming,
             stderr: Some(tail),
-            ended: None,
         })
     }
 
@@ -215,8 +251,7 @@ impl Link {
                     let reader = stream
                         .try_clone()
                         .map_err(|e| format!("cannot use the connection to {address}: {e}"))?;
-                    let (in_tx, incoming) = mpsc::channel();
-                    std::thread::spawn(move || read_lines(reader, in_tx, "connection"));
+                    let incoming = LineReader::new(Box::new(reader), "connection");
                     let _ = stream.set_write_timeout(Some(timeout));
                     return Ok(Link {
                         label: address.to_string(),
@@ -224,7 +259,6 @@ impl Link {
                         out: Some(Box::new(stream)),
                         incoming,
                         stderr: None,
-                        ended: None,
                     });
                 }
                 Err(e) => last = format!("cannot connect to {address}: {e}"),
@@ -250,27 +284,23 @@ impl Link {
     /// A line the program sent without being asked (before the `samples` it would answer), if
     /// any: a second command for one tick, or an answer to `hello`.
     pub fn unasked(&mut self) -> Option<String> {
-        match self.incoming.try_recv() {
-            Ok(Incoming::Line(l)) => Some(l),
-            Ok(Incoming::End(how)) => {
-                // Left for the wait that follows to report.
-                self.ended = Some(how);
-                None
-            }
-            Err(_) => None,
-        }
+        self.incoming.fill(Duration::ZERO);
+        self.incoming.take_line()
     }
 
     /// Waits for the next line until `deadline`, looking at `stop` every 50 ms.
     pub fn recv(
-        &self,
+        &mut self,
         deadline: Instant,
         stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Result<String, RecvError> {
-        if let Some(how) = &self.ended {
-            return Err(RecvError::Closed(how.clone()));
-        }
         loop {
+            if let Some(line) = self.incoming.take_line() {
+                return Ok(line);
+            }
+            if let Some(how) = &self.incoming.ended {
+                return Err(RecvError::Closed(how.clone()));
+            }
             if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
                 return Err(RecvError::Interrupted);
             }
@@ -278,15 +308,8 @@ impl Link {
             if now >= deadline {
                 return Err(RecvError::Timeout);
             }
-            let slice = (deadline - now).min(Duration::from_millis(50));
-            match self.incoming.recv_timeout(slice) {
-                Ok(Incoming::Line(l)) => return Ok(l),
-                Ok(Incoming::End(how)) => return Err(RecvError::Closed(how)),
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(RecvError::Closed("the link closed".into()));
-                }
-            }
+            self.incoming
+                .fill((deadline - now).min(Duration::from_millis(50)));
         }
     }
 
