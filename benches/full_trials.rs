@@ -4,8 +4,9 @@
 //! before free steps). Single thread, the same trials (seeds) both ways.
 //!
 //! The cases: the random walk in robot-open walled in (a room it cannot leave, so nearly every
-//! trial times out at 300 s, touching the walls now and then), and P-Moth in robot-open with
-//! no emission (clean air: it loops in place until the time limit).
+//! trial runs long, touching the walls now and then: the figure that counts), and P-Moth in
+//! robot-open with no emission (clean air: it never gets a hit, so it stands where it started
+//! for the whole 300 s; a floor for what a trial without motion costs).
 //!
 //! Run: `cargo bench --bench full_trials [TRIALS] [WORD]` (default 6 trials per case and mode;
 //! WORD keeps the cases and modes whose name contains it, e.g. `random` or `free`).
