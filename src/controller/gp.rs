@@ -11,11 +11,16 @@ use rand_chacha::ChaCha8Rng;
 
 use super::random::RandomWalk;
 use super::{Controller, ControllerSetup, Motion, Observation, RandomWalkParams};
-use crate::gp::{GpModel, PredictScratch};
+use crate::gp::{GpModel, PredictScratch, Prediction};
 use crate::motion::BodyVelocity;
 
 /// Number of past samples the model reads [paper: four, 0.28 s of moth time].
 pub const GP_INPUTS: usize = 4;
+
+/// How many recent (input, prediction) pairs a controller keeps. The sensor's ADC quantises the
+/// inputs (4.9 mV steps), so the same four values come back again and again (clean air above
+/// all): a repeated input reuses its prediction, bit for bit, instead of computing it again.
+const CACHE: usize = 32;
 
 /// The GP controller. The model is shared (read-only) between trials and threads; each
 /// controller has its own prediction buffers and random stream.
@@ -29,6 +34,11 @@ pub struct GpController {
     rng: ChaCha8Rng,
     random_speed_mps: f64,
     random: RandomWalkParams,
+    /// Recent inputs (as bits) and their predictions; `next` is the slot to replace.
+    cache: Vec<([u64; GP_INPUTS], Prediction)>,
+    next: usize,
+    hits: u64,
+    queries: u64,
 }
 
 impl GpController {
@@ -45,7 +55,37 @@ impl GpController {
             rng: rand::SeedableRng::seed_from_u64(0),
             random_speed_mps: 0.0,
             random: RandomWalkParams::default(),
+            cache: Vec::with_capacity(CACHE),
+            next: 0,
+            hits: 0,
+            queries: 0,
         }
+    }
+
+    /// (predictions reused, predictions asked for) since the controller was made.
+    pub fn cache_hits(&self) -> (u64, u64) {
+        (self.hits, self.queries)
+    }
+
+    /// The model's prediction at `self.input`, from the cache when the same input was asked
+    /// for recently.
+    fn predict(&mut self) -> Result<Prediction, crate::gp::GpError> {
+        self.queries += 1;
+        let key = self.input.map(f64::to_bits);
+        if let Some((_, p)) = self.cache.iter().find(|(k, _)| *k == key) {
+            self.hits += 1;
+            return Ok(*p);
+        }
+        let p = self
+            .model
+            .predict_fast_with(&self.input, &mut self.scratch)?;
+        if self.cache.len() < CACHE {
+            self.cache.push((key, p));
+        } else {
+            self.cache[self.next] = (key, p);
+            self.next = (self.next + 1) % CACHE;
+        }
+        Ok(p)
     }
 }
 
@@ -72,15 +112,13 @@ impl Controller for GpController {
                 "random",
             );
         }
-        let setup = self.setup.as_ref().expect("reset before tick");
         // c0 is the newest sample (t), c3 the oldest (t-3).
         for (k, v) in self.input.iter_mut().enumerate() {
             *v = self.history[GP_INPUTS - 1 - k];
         }
-        let Ok([dx, dy]) = self
-            .model
-            .sample_with(&self.input, &mut self.scratch, &mut self.rng)
-        else {
+        let prediction = self.predict();
+        let setup = self.setup.as_ref().expect("reset before tick");
+        let Ok([dx, dy]) = prediction.map(|p| p.draw(&mut self.rng)) else {
             // A non-finite input: report it as a non-finite motion (the trial names the module).
             return Motion::new(BodyVelocity::new(f64::NAN, f64::NAN, 0.0), "gp");
         };

@@ -136,3 +136,35 @@ fn random_walk_is_a_pure_function_of_its_stream() {
     let v = run(7)[0];
     assert!((v.vx_mps.hypot(v.vy_mps) - 0.11).abs() < 1e-12);
 }
+
+#[test]
+fn a_repeated_gp_input_reuses_its_prediction_and_draws_the_same_as_the_model() {
+    let model = std::sync::Arc::new(
+        crate::gp::GpModel::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/moth-gp.json"),
+        )
+        .unwrap(),
+    );
+    let mut c = GpController::new(model.clone());
+    let rng = ChaCha8Rng::seed_from_u64(5);
+    c.reset(&setup(0.0), rng.clone());
+    // Clean air at every sample: the same four inputs at every tick after the first.
+    let clean = [0.1220703125; 4];
+    let mut motions = Vec::new();
+    for k in 0..4 {
+        motions.push(c.tick(&Observation {
+            t_s: 0.4 * k as f64,
+            samples_v: &clean,
+        }));
+    }
+    assert_eq!(c.cache_hits(), (3, 4));
+    // The same draws as the model's own sampling on the same stream, bit for bit.
+    let mut r = rng;
+    let s = setup(0.0);
+    for m in &motions {
+        let d = model.sample(&clean, &mut r).unwrap();
+        let k = s.displacement_scale / s.execution_s();
+        let v = s.wind_to_body([d[0] * k, d[1] * k]);
+        assert_eq!((m.velocity.vx_mps, m.velocity.vy_mps), (v[0], v[1]));
+    }
+}

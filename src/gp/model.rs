@@ -23,6 +23,18 @@ pub struct Prediction {
     pub std: [f64; N_OUTPUTS],
 }
 
+impl Prediction {
+    /// Draws `[dx, dy]`, each from its own `N(mu, sigma)` (paper eq. 4.5): one standard normal
+    /// per output from `rng`, in output order ([`GpModel::sample_with`] is this after a
+    /// prediction).
+    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> [f64; N_OUTPUTS] {
+        std::array::from_fn(|o| {
+            let e: f64 = StandardNormal.sample(rng);
+            self.mean[o] + self.std[o] * e
+        })
+    }
+}
+
 /// Leave-one-out R^2 of a model ([`GpModel::loo_r2`]).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct LooR2 {
@@ -421,11 +433,7 @@ impl GpModel {
         scratch: &mut PredictScratch,
         rng: &mut R,
     ) -> Result<[f64; N_OUTPUTS], GpError> {
-        let p = self.predict_fast_with(x, scratch)?;
-        Ok(std::array::from_fn(|o| {
-            let e: f64 = StandardNormal.sample(rng);
-            p.mean[o] + p.std[o] * e
-        }))
+        Ok(self.predict_fast_with(x, scratch)?.draw(rng))
     }
 
     /// [`Self::sample_with`] with a fresh scratch.
