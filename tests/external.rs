@@ -594,7 +594,7 @@ for line in sys.stdin:
     let mut child = bin()
         .args(["batch", "--arena", "arenas/robot-open.toml"])
         .args(["--controller", "external", "--exec", &exec])
-        .args(["--trials", "40", "--jobs", "2", "--seed", "3"])
+        .args(["--trials", "40", "--jobs", "2", "--seed", "7"])
         .args(["--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -617,43 +617,10 @@ for line in sys.stdin:
     assert!(kept.iter().all(|r| r["outcome"] != "controller_error"));
     assert_reaped(&pids);
     // The rest, resumed, gives what one uninterrupted run gives.
-    let o = run(&[
-        "batch",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "external",
-        "--exec",
-        &exec,
-        "--trials",
-        "40",
-        "--jobs",
-        "2",
-        "--seed",
-        "3",
-        "--resume",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = batch(&out, &exec, "40", &["--jobs", "2", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let whole = tmp.path().join("whole");
-    let o = run(&[
-        "batch",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "external",
-        "--exec",
-        &exec,
-        "--trials",
-        "40",
-        "--jobs",
-        "2",
-        "--seed",
-        "3",
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
+    let o = batch(&whole, &exec, "40", &["--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&rows_path), read(&whole.join("trials.jsonl")));
 }

@@ -8,6 +8,16 @@ fn robot() -> Robot {
     Robot::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/mecanum.urdf")).unwrap()
 }
 
+/// How far the footprint reaches ahead of the chassis origin, m.
+fn front_m(robot: &Robot) -> f64 {
+    robot
+        .geometry
+        .footprint_m
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max)
+}
+
 fn origin() -> Pose2 {
     Pose2 {
         x_m: 0.0,
@@ -153,12 +163,7 @@ fn full_speed_into_a_wall_or_obstacle_stops_there() {
     // Faster than the shipped motors allow, to make tunnelling likely if CCD were missing.
     r.params.motor.max_wheel_speed_rad_s = 60.0;
     r.params.calibration.wheel_speed_rad_s = vec![0.0, 0.0, 8.0, 18.67, 32.0, 45.33, 60.0];
-    let front = r
-        .geometry
-        .footprint_m
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max);
+    let front = front_m(&r);
     let mut steps: Vec<f64> = [
         "robot-open",
         "robot-obstacle",
@@ -282,12 +287,7 @@ fn near_a_wall_every_step_goes_through_rapier() {
     // Free while far from the walls, then through rapier along the wall it pushes against.
     let free = w.free_steps();
     assert!(free > 0 && free < steps, "{free} free of {steps}");
-    let front = robot()
-        .geometry
-        .footprint_m
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max);
+    let front = front_m(&robot());
     assert!((w.pose().x_m + front - 1.0).abs() < 0.01, "{:?}", w.pose());
 }
 
@@ -296,12 +296,7 @@ fn a_turned_walled_field_stops_the_robot_at_its_turned_wall() {
     // The 2 m walled square turned 30 degrees about its centre (where the robot starts): driving
     // along the turned +x axis, the front stops at the turned wall 1 m away.
     let r = robot();
-    let front = r
-        .geometry
-        .footprint_m
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max);
+    let front = front_m(&r);
     let angle = 30f64.to_radians();
     let mut t = free_floor(1.0, 0.005);
     t.field = crate::arena::Field::turned_rectangle(-1.0, 1.0, -1.0, 1.0, angle, Boundary::Walls);
@@ -338,12 +333,7 @@ fn an_l_shaped_walled_field_holds_the_robot_at_its_inner_corner() {
     // reflex corner (1, 1), where the slabs stop at the vertex instead of running on into the
     // field.
     let r = robot();
-    let front = r
-        .geometry
-        .footprint_m
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max);
+    let front = front_m(&r);
     let l = crate::arena::Field::polygon(
         vec![
             [0.0, 0.0],

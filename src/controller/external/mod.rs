@@ -6,7 +6,7 @@
 //!
 //! **Lockstep** (the default): at every control tick the simulation sends the samples since the
 //! last tick and waits for the command, so it runs as fast as the program and a program that
-//! uses only its `seed` gives the same trial every time. **Realtime** ([`ExternalSpec::realtime`]):
+//! uses only its `seed` gives the same trial every time. **Realtime** ([`ExternalSpec::realtime_latency_s`]):
 //! the simulation keeps pace with the wall clock; the samples reach the program a link latency
 //! after they are taken and its command reaches the body a link latency after it is sent, which
 //! is when the body takes it up (the previous command holds meanwhile).
