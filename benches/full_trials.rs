@@ -3,7 +3,9 @@
 //! from walls and obstacles) and, in the same run, with every step through rapier (the figure
 //! before free steps). Single thread, the same trials (seeds) both ways.
 //!
-//! The cases: the random walk in robot-open walled in (a room it cannot leave, so nearly every
+//! The cases: a robot driving a small circle in robot-open (plume on, every trial runs its
+//! 300 s, every step free: the closed loop's cost without rapier's contacts), the random walk
+//! in robot-open walled in (a room it cannot leave, so nearly every
 //! trial runs long, touching the walls now and then: the figure that counts), and P-Moth in
 //! robot-open with no emission (clean air: it never gets a hit, so it stands where it started
 //! for the whole 300 s; a floor for what a trial without motion costs).
@@ -14,21 +16,38 @@ use std::path::Path;
 use std::time::Instant;
 
 use cpt_arena::arena::Arena;
-use cpt_arena::controller::{Controller, ControllerKind};
+use cpt_arena::controller::{Controller, ControllerKind, ControllerSetup, Motion, Observation};
 use cpt_arena::experiment::trial_seeds;
 use cpt_arena::plume::Plume;
+use cpt_arena::robot::BodyVelocity;
 use cpt_arena::robot::Robot;
 use cpt_arena::sensor::Mics5524;
 use cpt_arena::sim::{Body, Clocks, Driver, Odour, Rules, run_agent};
 use cpt_arena::trial::{controller_stream, environment_streams, wheel_factors};
 use cpt_arena::world::World;
+use rand_chacha::ChaCha8Rng;
 
-/// One trial through the stepping core as `run_trial` runs it, the world's free steps on or
-/// off. Returns (simulated s, free steps, all steps).
+/// A circle of 0.12 m radius at 0.06 m/s, whatever the odour: it stays inside robot-open's
+/// field for the whole trial.
+struct Circle;
+
+impl Controller for Circle {
+    fn name(&self) -> &str {
+        "circle"
+    }
+    fn reset(&mut self, _setup: &ControllerSetup, _rng: ChaCha8Rng) {}
+    fn tick(&mut self, _obs: &Observation<'_>) -> Motion {
+        Motion::new(BodyVelocity::new(0.06, 0.0, 0.5), "circle")
+    }
+}
+
+/// One trial through the stepping core as `run_trial` runs it (a built-in controller, or the
+/// circle for None), the world's free steps on or off. Returns (simulated s, free steps, all
+/// steps).
 fn trial(
     arena: &Arena,
     robot: &Robot,
-    kind: ControllerKind,
+    kind: Option<ControllerKind>,
     index: u64,
     free: bool,
 ) -> (f64, u64, u64) {
@@ -43,8 +62,11 @@ fn trial(
     let mut body = Body::Robot(Box::new(world));
     let (plume_rng, noise) = environment_streams(seeds.environment);
     let mut plume = Plume::new(arena, plume_rng);
-    let mut controller: Box<dyn Controller> = kind.make(None).unwrap();
-    let setup = cpt_arena::controller::ControllerSetup {
+    let mut controller: Box<dyn Controller> = match kind {
+        Some(k) => k.make(None).unwrap(),
+        None => Box::new(Circle),
+    };
+    let setup = ControllerSetup {
         control_period_s: arena.steps.control_s,
         sensor_period_s: arena.steps.sensor_s,
         upwind_body_rad: arena.wind.direction_rad + std::f64::consts::PI - start.heading_rad,
@@ -89,6 +111,7 @@ fn main() {
         "robot-open-blank.toml",
     )
     .unwrap();
+    let open = Arena::from_toml_str(&text, "robot-open.toml").unwrap();
     let robot = Robot::load(root.join("robots/mecanum.urdf")).unwrap();
     let trials: u64 = std::env::args()
         .skip(1)
@@ -103,15 +126,16 @@ fn main() {
         "case                           mode               simulated s  wall s  sim-s per wall-s  free steps"
     );
     for (name, arena, kind) in [
+        ("circle, robot-open", &open, None),
         (
             "random, robot-open walled in",
             &walled,
-            ControllerKind::Random,
+            Some(ControllerKind::Random),
         ),
         (
             "pmoth, robot-open, no emission",
             &blank,
-            ControllerKind::Pmoth,
+            Some(ControllerKind::Pmoth),
         ),
     ] {
         let mut rates = [0.0; 2];
