@@ -624,3 +624,18 @@ for line in sys.stdin:
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&rows_path), read(&whole.join("trials.jsonl")));
 }
+
+/// `view` of an external batch runs the program again for the paths of the trials it shows
+/// (lockstep, so the same trials).
+#[test]
+fn view_runs_a_lockstep_program_again_for_the_paths() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("b");
+    let o = batch(&dir, UPWIND, "2", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["view", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(said.contains("2 trials re-simulated"), "{said}");
+    assert!(!said.contains("cannot re-simulate"), "{said}");
+}

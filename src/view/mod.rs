@@ -174,15 +174,32 @@ fn bad(path: &Path, problem: impl std::fmt::Display) -> ViewError {
 /// Loads the experiment that `inputs` record, from the same files, refusing any that changed.
 ///
 /// # Errors
-/// A custom controller (not re-simulated here), an unloadable input, an input whose SHA-256
-/// changed.
+/// A custom controller (not re-simulated here), a realtime external program, an unloadable
+/// input, an input whose SHA-256 changed.
 pub fn rebuild_setup(inputs: &Inputs) -> Result<Setup, ViewError> {
-    let kind: ControllerKind = inputs.controller.parse().map_err(|_| {
-        ViewError::Rebuild(format!(
-            "the controller `{}` is not a built-in one",
-            inputs.controller
-        ))
-    })?;
+    // An external program in lockstep is run again, as the batch ran it.
+    let controller = match (
+        &inputs.external,
+        inputs.controller.parse::<ControllerKind>(),
+    ) {
+        (Some(e), _) if e.pacing == "lockstep" => {
+            let mut spec = crate::controller::external::ExternalSpec::new(e.program.clone());
+            spec.fresh_process = e.fresh_process;
+            crate::experiment::ControllerSpec::External(spec)
+        }
+        (Some(_), _) => {
+            return Err(ViewError::Rebuild(
+                "a realtime run of an external program cannot be run again the same".into(),
+            ));
+        }
+        (None, Ok(kind)) => crate::experiment::ControllerSpec::Builtin(kind),
+        (None, Err(_)) => {
+            return Err(ViewError::Rebuild(format!(
+                "the controller `{}` is not a built-in one",
+                inputs.controller
+            )));
+        }
+    };
     let odour_record = inputs.odour.as_ref().map(|o| &o.record);
     for file in [
         Some(&inputs.arena),
@@ -207,10 +224,10 @@ pub fn rebuild_setup(inputs: &Inputs) -> Result<Setup, ViewError> {
         (None, None) => return Err(ViewError::Rebuild("the inputs name no body".into())),
     };
     let model = inputs.model.as_ref().map(|m| PathBuf::from(&m.path));
-    let mut setup = Setup::build(
+    let mut setup = Setup::for_controller(
         Path::new(&inputs.arena.path),
         body,
-        kind,
+        &controller,
         model.as_deref(),
         Some(scale),
     )?;
