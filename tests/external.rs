@@ -58,6 +58,23 @@ fn batch(out: &Path, exec: &str, trials: &str, extra: &[&str]) -> Output {
     run(&args)
 }
 
+/// `cpt-arena run` of the program `exec` in `arena`, with `extra` flags, into `out`.
+fn run_trial(arena: &str, exec: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        "--arena",
+        arena,
+        "--controller",
+        "external",
+        "--exec",
+        exec,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 fn rows(dir: &Path) -> Vec<serde_json::Value> {
     read(&dir.join("trials.jsonl"))
         .lines()
@@ -69,17 +86,7 @@ fn rows(dir: &Path) -> Vec<serde_json::Value> {
 fn the_upwind_program_runs_one_trial_and_reaches_the_source_upwind() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let o = run(&[
-        "run",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "external",
-        "--exec",
-        UPWIND,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_trial("arenas/robot-open.toml", UPWIND, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let trial: serde_json::Value = serde_json::from_str(&read(&out.join("trial.json"))).unwrap();
     assert_eq!(trial["inputs"]["controller"], "external");
@@ -153,17 +160,7 @@ fn the_gp_client_runs_a_trial_and_a_batch() {
     let tmp = tempfile::tempdir().unwrap();
     let gp = gp_client_with_small_model(tmp.path());
     let out = tmp.path().join("run");
-    let o = run(&[
-        "run",
-        "--arena",
-        "arenas/robot-open.toml",
-        "--controller",
-        "external",
-        "--exec",
-        &gp,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_trial("arenas/robot-open.toml", &gp, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let traj = read(&out.join("trajectory.csv"));
     // A random walk until four samples exist, then the model.
@@ -445,20 +442,8 @@ fn realtime_pacing_takes_wall_time_and_delays_the_commands() {
     std::fs::write(&arena, text).unwrap();
     let trial = |extra: &[&str], out: &str| {
         let out = tmp.path().join(out);
-        let mut args = vec![
-            "run",
-            "--arena",
-            arena.to_str().unwrap(),
-            "--controller",
-            "external",
-            "--exec",
-            UPWIND,
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
         let t0 = std::time::Instant::now();
-        let o = run(&args);
+        let o = run_trial(arena.to_str().unwrap(), UPWIND, &out, extra);
         assert!(o.status.success(), "{}", stderr(&o));
         let traj = read(&out.join("trajectory.csv"));
         let x: Vec<f64> = traj
