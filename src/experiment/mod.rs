@@ -583,15 +583,11 @@ impl Setup {
                     BodyChoice::Robot(r) => r.params.sensor.clone(),
                     BodyChoice::Point(_) => Mics5524Params::default(),
                 };
-                let context = ProgramContext {
-                    arena: self.arena.name.clone(),
-                    body: match &self.body {
-                        BodyChoice::Robot(_) => "robot",
-                        BodyChoice::Point(_) => "point",
-                    },
-                    adc_bits: sensor.adc_bits,
-                    adc_reference_v: sensor.adc_reference_v,
+                let body = match &self.body {
+                    BodyChoice::Robot(_) => "robot",
+                    BodyChoice::Point(_) => "point",
                 };
+                let context = ProgramContext::new(&self.arena.name, body, &sensor);
                 Box::new(ExternalController::new(
                     spec.clone(),
                     context,

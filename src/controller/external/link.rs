@@ -9,13 +9,13 @@
 //! dropped.
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
-use std::os::fd::AsFd;
-
-use rustix::event::{PollFd, PollFlags, Timespec};
 use std::net::{TcpStream, ToSocketAddrs};
+use std::os::fd::AsFd;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+use rustix::event::{PollFd, PollFlags, Timespec};
 
 /// The longest line a program may send, bytes.
 pub const MAX_LINE_BYTES: usize = 1 << 20;

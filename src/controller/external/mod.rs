@@ -156,6 +156,26 @@ pub struct ProgramContext {
     pub adc_bits: u32,
     /// The ADC's reference, V.
     pub adc_reference_v: f64,
+    /// One ADC count, V ([`crate::sensor::Mics5524Params::lsb_v`]).
+    pub lsb_v: f64,
+}
+
+impl ProgramContext {
+    /// What a program of a trial in `arena` (its name), moving `body` (`robot` or `point`)
+    /// and sensing through `sensor`, is told.
+    pub fn new(
+        arena: &str,
+        body: &'static str,
+        sensor: &crate::sensor::Mics5524Params,
+    ) -> ProgramContext {
+        ProgramContext {
+            arena: arena.to_string(),
+            body,
+            adc_bits: sensor.adc_bits,
+            adc_reference_v: sensor.adc_reference_v,
+            lsb_v: sensor.lsb_v(),
+        }
+    }
 }
 
 /// State labels given by programs, kept for the life of the experiment (a [`Motion`]'s label
@@ -320,7 +340,7 @@ impl Controller for ExternalController {
         if self.link.is_none() {
             return Err(self.fail(t, "the program is not running".into()));
         }
-        let lsb = self.context.adc_reference_v / (1u64 << self.context.adc_bits) as f64;
+        let lsb = self.context.lsb_v;
         let n = obs.samples_v.len();
         self.samples.clear();
         self.samples
@@ -343,10 +363,14 @@ impl Controller for ExternalController {
                 std::thread::sleep(wait);
             }
         }
-        let timeout = if self.first_reply {
-            self.spec.start_timeout_s
+        let (timeout, what, flag) = if self.first_reply {
+            (
+                self.spec.start_timeout_s,
+                "its first command",
+                "--start-timeout",
+            )
         } else {
-            self.spec.reply_timeout_s
+            (self.spec.reply_timeout_s, "a command", "--reply-timeout")
         };
         let link = self.link.as_mut().expect("a link");
         if let Some(extra) = link.unasked() {
@@ -366,16 +390,6 @@ impl Controller for ExternalController {
         let reply = match link.recv(deadline, stop.as_deref()) {
             Ok(l) => l,
             Err(RecvError::Timeout) => {
-                let what = if self.first_reply {
-                    "its first command"
-                } else {
-                    "a command"
-                };
-                let flag = if self.first_reply {
-                    "--start-timeout"
-                } else {
-                    "--reply-timeout"
-                };
                 return Err(self.fail(
                     t,
                     format!("no answer within {timeout} s ({what}; {flag} sets the limit)"),
