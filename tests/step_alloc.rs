@@ -2,9 +2,7 @@
 //! plume's step and a sensor read, after a warm-up. (A step through rapier's pipeline, near a
 //! wall, allocates inside rapier: 5 times a step, measured here.) Its own test binary: the
 //! counting allocator is global.
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cpt_arena::arena::Arena;
 use cpt_arena::plume::Plume;
@@ -13,21 +11,9 @@ use cpt_arena::world::World;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn world_and_plume_steps_do_not_allocate() {
@@ -46,7 +32,7 @@ fn world_and_plume_steps_do_not_allocate() {
         plume.step(dt);
     }
     let free_before = world.free_steps();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut acc = 0.0;
     for _ in 0..2000 {
         world.step();
@@ -54,7 +40,7 @@ fn world_and_plume_steps_do_not_allocate() {
         let (x, y) = world.sensor_position();
         acc += plume.concentration_ppm(x, y);
     }
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let after = allocations();
     assert!(acc.is_finite());
     let free = world.free_steps() - free_before;
     assert_eq!(free, 2000);
