@@ -83,6 +83,19 @@ pub enum Command {
     Tunnel(TunnelArgs),
 }
 
+impl Command {
+    /// The `--jobs` the command was given, if it takes one and it was given.
+    pub fn jobs(&self) -> Option<usize> {
+        match self {
+            Command::Batch(a) => a.batch.jobs,
+            Command::Sweep(a) => a.batch.jobs,
+            Command::Rehearse(a) => a.batch.jobs,
+            Command::Tunnel(a) => a.jobs,
+            _ => None,
+        }
+    }
+}
+
 /// Flags of `cpt-arena tunnel`.
 #[derive(Debug, Args)]
 pub struct TunnelArgs {

@@ -7,6 +7,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use cpt_arena::controller::external::{ExternalSpec, PAPER_LINK_LATENCY_S, Program};
+use cpt_arena::experiment::limits::check_jobs;
 use cpt_arena::experiment::{BodySpec, ControllerSpec, Setup, SetupError};
 use cpt_arena::sim::PointAgent;
 
@@ -32,6 +33,7 @@ use flags::{AgentKind, Cli, Command, ControllerArg, ExternalFlags, SetupFlags};
 
 /// Runs one parsed command line. Errors are reported by the binary with exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    limit_threads(cli.command.jobs());
     match cli.command {
         Command::Drive(args) => drive::run_drive(args),
         Command::Calibrate(args) => drive::run_calibrate(args),
@@ -48,6 +50,20 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Dataset(args) => dataset::run(args),
         Command::Train(args) => dataset::train(args),
         Command::Tunnel(args) => tunnel::run(args),
+    }
+}
+
+/// With `--jobs N` (a valid N), rayon's global pool gets N threads too, so the work that runs
+/// before and beside the trials (the GP's fast-variance setup, the tunnel's odour fits) keeps to
+/// the cores the user gave, as the trials do (a cluster job's `--cpus-per-task`). The results do
+/// not depend on it: every parallel reduction here is thread-count independent. An invalid N is
+/// left for the command to refuse.
+fn limit_threads(jobs: Option<usize>) {
+    if let Some(n) = jobs.filter(|&n| check_jobs(Some(n)).is_ok()) {
+        // Fails only when the pool was already built, which the binary never does before this.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
     }
 }
 
