@@ -479,6 +479,8 @@ fn rehearse_says_whether_the_paper_lies_inside_each_interval_and_warns_when_not(
         let warned = err.contains(&format!("real-robot {name} rate"));
         assert_eq!(outside, warned, "{row}\n{err}");
     }
+    // A warning points to what sets the rates and how to measure the robot's own sensor.
+    assert_eq!(err.contains("noise_v"), err.contains("real-robot"), "{err}");
     let casting = text.lines().find(|l| l.starts_with("casting")).unwrap();
     assert!(casting.contains("not run on the robot"), "{casting}");
 }

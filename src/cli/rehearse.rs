@@ -88,8 +88,10 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 .map_or("-".into(), |q| format!("median {:.1} s", q.median))
         )?;
     }
+    let mut warned = false;
     for r in &rehearsal.results {
         if let (Some(false), Some(p)) = (r.paper_inside(), r.paper) {
+            warned = true;
             let s = &r.summary;
             warn(Some(&format!(
                 "warning: the paper's real-robot {} rate, {:.0} %, lies outside the simulated 95 % interval ({:.1}-{:.1} %): here the rehearsal does not predict the real robot",
@@ -99,6 +101,11 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 100.0 * s.rate_ci95[1]
             )));
         }
+    }
+    if warned {
+        warn(Some(
+            "note: README, \"What the simulator does not reproduce\", gives the measured reasons; P-Moth's rate depends steeply on the sensor's noise (the robot TOML's [sensor] noise_v): measure your robot's in clean air (README, \"Guide: rehearse your own robot\", step 2)",
+        ));
     }
     let c = &rehearsal.gp_vs_pmoth;
     outln!()?;
