@@ -25,9 +25,11 @@ or print predictions for input rows read from stdin (one `c0,c1,c2,c3` per line)
 
 Factorising the shipped model's 1500 x 1500 kernel matrix in pure Python takes about 15 s
 (once per program: the simulator reuses one program for a worker's trials), and each
-prediction about 15 ms.
+prediction about 15 ms; an input seen recently (the ADC quantises them, so they repeat) reuses
+its prediction, as the built-in controller does.
 """
 import argparse
+import functools
 import json
 import math
 import operator
@@ -150,6 +152,9 @@ def send(msg):
 
 
 def serve(gp):
+    # The ADC quantises the inputs, so the same four values come back again and again (clean air
+    # above all): reuse their prediction, as the built-in controller does. The result is the same.
+    predict = functools.lru_cache(maxsize=4096)(lambda x: gp.predict(list(x)))
     trial = None
     history = []
     rng = random.Random(0)
@@ -176,7 +181,7 @@ def serve(gp):
                       "velocity": {"vx_mps": speed * math.cos(a), "vy_mps": speed * math.sin(a)}})
                 continue
             x = history[::-1]  # c0 is the newest sample
-            mean, std = gp.predict(x)
+            mean, std = predict(tuple(x))
             d = [mean[o] + std[o] * rng.gauss(0.0, 1.0) for o in range(2)]
             send({"type": "command", "frame": "wind", "state": "gp",
                   "displacement": {"dx_m": scale * d[0], "dy_m": scale * d[1]}})
