@@ -479,8 +479,47 @@ fn rehearse_says_whether_the_paper_lies_inside_each_interval_and_warns_when_not(
         let warned = err.contains(&format!("real-robot {name} rate"));
         assert_eq!(outside, warned, "{row}\n{err}");
     }
-    // A warning points to what sets the rates and how to measure the robot's own sensor.
+    // A note comes with the warnings only.
     assert_eq!(err.contains("noise_v"), err.contains("real-robot"), "{err}");
     let casting = text.lines().find(|l| l.starts_with("casting")).unwrap();
     assert!(casting.contains("not run on the robot"), "{casting}");
+}
+
+/// A rehearsal that cannot match the paper (clean air, a robot that barely moves: GP 0/3, whose
+/// interval, 0-56 %, leaves out the paper's 60 %) warns, and one note says where the measured
+/// reasons are and which of the robot's own figures to measure.
+#[test]
+fn a_warning_of_rehearse_comes_with_a_note_on_what_to_measure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let arena = tmp.path().join("blank.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/arenas/robot-open.toml"
+    ))
+    .unwrap();
+    let blank = text.replace("amount_ppm_m3 = 0.006 ", "amount_ppm_m3 = 0.0 ");
+    assert_ne!(blank, text);
+    std::fs::write(&arena, blank).unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "rehearse",
+        "--arena",
+        arena.to_str().unwrap(),
+        "--scale",
+        "0.01",
+        "--trials",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("real-robot gp rate, 60 %"), "{err}");
+    let notes: Vec<&str> = err.lines().filter(|l| l.starts_with("note:")).collect();
+    assert_eq!(notes.len(), 1, "{err}");
+    assert!(
+        notes[0].contains("noise_v") && notes[0].contains("What the simulator does not reproduce"),
+        "{}",
+        notes[0]
+    );
 }
