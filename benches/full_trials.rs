@@ -17,12 +17,12 @@ use std::time::Instant;
 
 use cpt_arena::arena::Arena;
 use cpt_arena::controller::{Controller, ControllerKind, ControllerSetup, Motion, Observation};
-use cpt_arena::experiment::trial_seeds;
 use cpt_arena::plume::Plume;
 use cpt_arena::robot::BodyVelocity;
 use cpt_arena::robot::Robot;
+use cpt_arena::seeds::trial_seeds;
 use cpt_arena::sensor::Mics5524;
-use cpt_arena::sim::{Body, Clocks, Driver, Odour, Rules, run_agent};
+use cpt_arena::trial::{Body, Clocks, Driver, Odour, Rules, run_agent};
 use cpt_arena::trial::{controller_stream, environment_streams, wheel_factors};
 use cpt_arena::world::World;
 use rand_chacha::ChaCha8Rng;

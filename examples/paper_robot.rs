@@ -4,8 +4,8 @@
 //! Run: `cargo run --release --example paper_robot`
 use std::path::Path;
 
-use cpt_arena::experiment::stats::{Z_95, mcnemar_exact_worse, wilson_interval};
 use cpt_arena::experiment::{ControllerKind, Setup};
+use cpt_arena::stats::{Z_95, mcnemar_exact_worse, wilson_interval};
 
 fn main() -> anyhow::Result<()> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -8,7 +8,7 @@
 //! after settling, seeds 1..=4, arenas/robot-open.toml). Each statistic is the mean over seeds,
 //! with its range.
 use cpt_arena::arena::Arena;
-use cpt_arena::plume::stats::{
+use cpt_arena::experiment::plume_map::stats::{
     Detection, StatsOptions, Survey, probe_stats, survey, wind_frame_point,
 };
 
@@ -55,7 +55,7 @@ fn main() {
         "probe", "intermittency", "hits_per_s", "puff_fraction", "peak_cv", "mean_ppm", "p95_ppm"
     );
     for (i, (name, _, _)) in places.iter().enumerate() {
-        let col = |f: &dyn Fn(&cpt_arena::plume::stats::ProbeStats) -> f64| {
+        let col = |f: &dyn Fn(&cpt_arena::experiment::plume_map::stats::ProbeStats) -> f64| {
             summary(&runs.iter().map(|r| f(&r.probes[i])).collect::<Vec<_>>())
         };
         println!(
@@ -74,7 +74,7 @@ fn main() {
         "distance_m", "instantaneous_hw_m", "mean_hw_m", "centre_scatter_m", "scatter / inst"
     );
     for (i, d) in distances.iter().enumerate() {
-        let col = |f: &dyn Fn(&cpt_arena::plume::stats::WidthRow) -> f64| {
+        let col = |f: &dyn Fn(&cpt_arena::experiment::plume_map::stats::WidthRow) -> f64| {
             summary(&runs.iter().map(|r| f(&r.widths[i])).collect::<Vec<_>>())
         };
         println!(

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use cpt_arena::experiment::stats::{Z_95, wilson_interval};
 use cpt_arena::experiment::{ControllerKind, Setup};
+use cpt_arena::stats::{Z_95, wilson_interval};
 
 fn main() -> anyhow::Result<()> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -254,14 +254,14 @@
 //! points may be logged one after another or together, each at a steady rate. Every value must
 //! be finite; every point must lie in the field and outside the obstacles and have at least 20
 //! samples spanning at least 5 valve periods. Errors name the file and the line. See
-//! [`crate::plume::fit::SensorLog`].
+//! [`crate::experiment::plume_fit::SensorLog`].
 //!
 //! ```
 //! let mut text = String::from("t_s,x_m,y_m,volts\n");
 //! for i in 0..60 {
 //!     text.push_str(&format!("{:.1},1.5,0.0,{}\n", i as f64 * 0.1, 0.122 + 0.1 * (i % 10 < 2) as u8 as f64));
 //! }
-//! let log = cpt_arena::plume::fit::SensorLog::from_reader(text.as_bytes())?;
+//! let log = cpt_arena::experiment::plume_fit::SensorLog::from_reader(text.as_bytes())?;
 //! let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
 //! let arena = cpt_arena::arena::Arena::load(root.join("arenas/robot-open.toml"))?;
 //! let points = log.usable_points(&arena)?;

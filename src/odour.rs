@@ -19,29 +19,30 @@ use crate::arena::Arena;
 use crate::dataset::interp::{InterpOptions, WindowGp, fit_window};
 use crate::dataset::{ArrayRecord, DatasetError};
 use crate::plume::Plume;
+use crate::seeds;
 use crate::sensor::{SensorArray, SensorArrayConfig};
-use crate::sim::{Observer, OdourField, streams};
+use crate::trial::{Observer, OdourField};
 
 /// The camera's rate at which the array is recorded, Hz [paper: 15].
 pub const FRAME_HZ: f64 = crate::dataset::moth::CAMERA_HZ;
 
 /// The array `array` in `arena` recording the synthetic plume of environment seed `seed` for
 /// `duration_s`: its latest 100 Hz sample at every 15 Hz frame. The plume and the sensors'
-/// noise come from the seed's environment streams ([`streams::environment_streams`]).
+/// noise come from the seed's environment streams ([`seeds::environment_streams`]).
 pub fn record_array(
     arena: &Arena,
     array: &SensorArrayConfig,
     seed: u64,
     duration_s: f64,
 ) -> ArrayRecord {
-    let (plume_rng, noise) = streams::environment_streams(seed);
+    let (plume_rng, noise) = seeds::environment_streams(seed);
     let mut recorder = ArrayRecorder {
         array: SensorArray::new(array, noise),
         record: ArrayRecord::new(array.len()),
         next_frame: 0,
     };
     let steps = (duration_s / arena.steps.plume_s).round() as u64 + 1;
-    crate::sim::run_environment(
+    crate::trial::run_environment(
         arena,
         Plume::new(arena, plume_rng),
         steps,

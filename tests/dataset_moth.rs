@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use cpt_arena::arena::Arena;
-use cpt_arena::dataset::{MothParams, MothVariability, Recording, TrialSeeds, run_trial};
+use cpt_arena::dataset::{MothParams, MothTrialSeeds, MothVariability, Recording, run_trial};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -15,8 +15,8 @@ fn arena(name: &str, time_limit_s: f64) -> Arena {
     a
 }
 
-fn seeds(i: u64) -> TrialSeeds {
-    TrialSeeds {
+fn seeds(i: u64) -> MothTrialSeeds {
+    MothTrialSeeds {
         plume: 100 + i,
         array: 200 + i,
         moth: 300 + i,

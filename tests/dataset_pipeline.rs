@@ -8,10 +8,10 @@ use std::process::Output;
 
 use cpt_arena::arena::Arena;
 use cpt_arena::dataset::{
-    self, InterpOptions, MothParams, Recording, TrialSeeds, fit_window, rows, run_trial,
+    self, InterpOptions, MothParams, MothTrialSeeds, Recording, fit_window, rows, run_trial,
 };
-use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided};
 use cpt_arena::gp::{GpModel, io};
+use cpt_arena::stats::{RateTable, fisher_exact_two_sided};
 
 #[path = "support/cli.rs"]
 mod cli;
@@ -29,7 +29,7 @@ fn tunnel() -> Arena {
 fn short_trial() -> Recording {
     let mut arena = tunnel();
     arena.time_limit_s = 20.0;
-    let seeds = TrialSeeds {
+    let seeds = MothTrialSeeds {
         plume: 11,
         array: 12,
         moth: 13,
@@ -575,7 +575,7 @@ fn rows_are_in_the_wind_frame_whatever_the_fan_direction() {
     let moth = MothParams::default();
     let recs: Vec<(String, Recording)> = (0..4)
         .map(|i| {
-            let s = TrialSeeds {
+            let s = MothTrialSeeds {
                 plume: 40 + i,
                 array: 50 + i,
                 moth: 60 + i,

@@ -18,7 +18,7 @@ use cpt_arena::dataset::{self, SynthOptions};
 use cpt_arena::experiment::batch::{BatchProgress, Shard};
 use cpt_arena::experiment::tunnel::{OdourMode, TunnelEnv, TunnelPlan, TunnelSpec};
 use cpt_arena::experiment::{ControllerKind, Setup};
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

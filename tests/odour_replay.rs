@@ -9,7 +9,7 @@ use cpt_arena::controller::PMoth;
 use cpt_arena::dataset::ArrayRecord;
 use cpt_arena::dataset::interp::InterpOptions;
 use cpt_arena::odour::{MeanField, ReplayField, record_array};
-use cpt_arena::sim::{OdourField, PointAgent};
+use cpt_arena::trial::{OdourField, PointAgent};
 use cpt_arena::trial::{Sensing, TrialOptions, TrialSeeds, run_point_trial};
 
 fn tunnel() -> Arena {
@@ -23,7 +23,7 @@ fn replay_array(arena: &Arena) -> cpt_arena::sensor::SensorArrayConfig {
         .sensor_array
         .as_ref()
         .unwrap()
-        .with_wall_rows(&arena.field)
+        .with_wall_rows([arena.field.y_min_m, arena.field.y_max_m])
 }
 
 fn recorded(seconds: f64) -> (Arena, Vec<(f64, f64)>, ArrayRecord) {

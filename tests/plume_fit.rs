@@ -2,8 +2,10 @@
 //! with known parameters, the fit recovers them within 20 %.
 //! Slow version: `cargo test --release --test plume_fit -- --ignored`.
 use cpt_arena::arena::Arena;
-use cpt_arena::plume::fit::{FitOptions, FitParameter, SensorLog, fit_plume, simulated_log};
-use cpt_arena::plume::stats::wind_frame_point;
+use cpt_arena::experiment::plume_fit::{
+    FitOptions, FitParameter, SensorLog, fit_plume, simulated_log,
+};
+use cpt_arena::experiment::plume_map::stats::wind_frame_point;
 use cpt_arena::sensor::Mics5524Params;
 
 fn arena(name: &str) -> Arena {

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use cpt_arena::arena::Arena;
-use cpt_arena::plume::fit::{FitParameter, simulated_log};
-use cpt_arena::plume::stats::wind_frame_point;
+use cpt_arena::experiment::plume_fit::{FitParameter, simulated_log};
+use cpt_arena::experiment::plume_map::stats::wind_frame_point;
 use cpt_arena::sensor::Mics5524Params;
 
 const BIN: &str = env!("CARGO_BIN_EXE_cpt-arena");

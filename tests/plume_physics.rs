@@ -399,7 +399,7 @@ fn a_turned_arena_sees_the_same_plume_turned() {
     // source by any angle gives the same plume turned, to float noise. (A turned field is the
     // bounding box of the turned rectangle: filaments that left the original field may live
     // on in it, outside it, without touching the others.)
-    use cpt_arena::plume::stats::{StatsOptions, probe_stats, wind_frame_point};
+    use cpt_arena::experiment::plume_map::stats::{StatsOptions, probe_stats, wind_frame_point};
     for (name, angles) in [
         (
             "robot-obstacle",
@@ -464,7 +464,7 @@ fn a_turned_arena_sees_the_same_plume_turned() {
 /// Per seed: intermittency at 0.75 and 1.5 m on the axis, puff fraction and peak CV at 1.5 m,
 /// in robot-open at the plume step `dt`.
 fn probe_statistics(dt: f64, seeds: u64, duration_s: f64) -> Vec<[f64; 4]> {
-    use cpt_arena::plume::stats::{StatsOptions, probe_stats};
+    use cpt_arena::experiment::plume_map::stats::{StatsOptions, probe_stats};
     let mut a = arena("robot-open");
     a.steps.physics_s = dt;
     a.steps.plume_s = dt;
@@ -575,7 +575,7 @@ fn a_turned_field_keeps_its_plume_turned_walls_and_outlet_included() {
     // filaments leave, reflect and are slowed by side walls at the turned edges exactly as in
     // the unturned field: the same plume turned, to float noise, open or walled, and in a
     // walled field no filament is ever outside the turned outline.
-    use cpt_arena::plume::stats::wind_frame_point;
+    use cpt_arena::experiment::plume_map::stats::wind_frame_point;
     for (name, angle) in [
         ("robot-obstacle", 0.7),
         ("tunnel-open", 0.7),

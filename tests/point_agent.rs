@@ -13,7 +13,7 @@ use cpt_arena::controller::{
 use cpt_arena::gp::GpModel;
 use cpt_arena::motion::BodyVelocity;
 use cpt_arena::sensor::Mics5524Params;
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 use cpt_arena::trial::{Outcome, Sensing, TrialOptions, TrialResult, TrialSeeds, run_point_trial};
 
 fn root() -> PathBuf {

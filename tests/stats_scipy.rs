@@ -1,6 +1,6 @@
 //! The success-rate statistics against SciPy 1.14.1 (fixtures made by
 //! `tests/fixtures/stats/make_fixtures.py`).
-use cpt_arena::experiment::stats::{
+use cpt_arena::stats::{
     RateTable, Z_95, fisher_exact_two_sided, fisher_exact_worse, mcnemar_exact_worse,
     student_t_test, wilson_interval,
 };

@@ -5,7 +5,7 @@ use std::sync::atomic::AtomicBool;
 
 use cpt_arena::experiment::batch::BatchProgress;
 use cpt_arena::experiment::tunnel::{OdourMode, TunnelEnv, TunnelPlan, TunnelSpec};
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

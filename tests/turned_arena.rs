@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use cpt_arena::arena::{Arena, Boundary};
-use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided, student_t_test};
 use cpt_arena::experiment::{ControllerKind, Setup};
+use cpt_arena::stats::{RateTable, fisher_exact_two_sided, student_t_test};
 use cpt_arena::trial::Outcome;
 
 fn root() -> PathBuf {

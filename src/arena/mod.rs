@@ -11,14 +11,16 @@ use serde::{Deserialize, Serialize};
 mod error;
 mod field;
 mod geometry;
+mod grid;
 mod plume;
 
 pub use crate::motion::Pose2;
-pub use crate::sensor::SensorArrayConfig;
+use crate::sensor::SensorArrayConfig;
 pub use error::ArenaError;
 pub(crate) use field::polygon_contains;
 pub use field::{Boundary, DEFAULT_WALL_THICKNESS_M, Edge, Field, MAX_POLYGON_VERTICES};
 pub use geometry::Obstacle;
+pub use grid::FieldGrid;
 pub use plume::PlumeConfig;
 
 /// The odour source (the tip of the glass tube), in metres.

@@ -192,8 +192,8 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Runs `cpt-arena robot show`: loads the robot and prints what the loader inferred, with where
-/// each value came from ([`Robot::inferred`]), as a table or with `--json` as JSON; `--svg FILE`
-/// also writes a top view ([`Robot::top_view_svg`]). Returns exit code 0; an unreadable or
+/// each value came from ([`cpt_arena::report::robot::inferred`]), as a table or with `--json` as JSON; `--svg FILE`
+/// also writes a top view ([`cpt_arena::report::robot::top_view_svg`]). Returns exit code 0; an unreadable or
 /// invalid robot and an unwritable `--svg` are errors.
 pub fn run_robot(args: RobotArgs) -> anyhow::Result<ExitCode> {
     let RobotCommand::Show(args) = args.command;
@@ -201,7 +201,7 @@ pub fn run_robot(args: RobotArgs) -> anyhow::Result<ExitCode> {
     if let Some(svg) = &args.svg {
         cpt_arena::util::probe_output_file(svg, 64 << 10)?;
     }
-    let inf = robot.inferred();
+    let inf = cpt_arena::report::robot::inferred(&robot);
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&inf)?)?;
     } else {
@@ -294,8 +294,11 @@ pub fn run_robot(args: RobotArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(svg) = &args.svg {
-        cpt_arena::util::write_atomic(svg, robot.top_view_svg().as_bytes())
-            .with_context(|| format!("{}: cannot write", svg.display()))?;
+        cpt_arena::util::write_atomic(
+            svg,
+            cpt_arena::report::robot::top_view_svg(&robot).as_bytes(),
+        )
+        .with_context(|| format!("{}: cannot write", svg.display()))?;
         errln!("top view -> {}", svg.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use cpt_arena::controller::external::{ExternalSpec, PAPER_LINK_LATENCY_S, Program};
 use cpt_arena::experiment::limits::check_jobs;
 use cpt_arena::experiment::{BodySpec, ControllerSpec, Setup, SetupError};
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 
 #[macro_use]
 pub mod output;

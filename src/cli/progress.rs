@@ -2,8 +2,8 @@
 use indicatif::{ProgressBar, ProgressStyle};
 
 use cpt_arena::experiment::batch::BatchProgress;
+use cpt_arena::experiment::plume_fit::{FitParameter, FitProgress};
 use cpt_arena::experiment::plume_map::MapProgress;
-use cpt_arena::plume::fit::{FitParameter, FitProgress};
 
 /// A bar per batch: trials done out of the batch's, successes so far, elapsed time and ETA.
 #[derive(Default)]

@@ -7,7 +7,7 @@ use cpt_arena::experiment::sweep::{SweepError, SweepPlan, SweepSpec};
 use super::batch::{interrupt_flag, interrupted_batch, warn};
 use super::flags::{AgentKind, SweepArgs};
 use super::progress::BatchBar;
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 
 /// Runs `cpt-arena sweep`: one batch of `--trials` per point, the points being every
 /// `--scale` (or the robot file's scale) times every value of `--param`, all on master seed

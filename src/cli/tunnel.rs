@@ -8,7 +8,7 @@ use cpt_arena::experiment::batch::{BatchProgress, Shard};
 use cpt_arena::experiment::tunnel::{
     OdourMode, TunnelEnv, TunnelError, TunnelPlan, TunnelSpec, paper_figure,
 };
-use cpt_arena::sim::PointAgent;
+use cpt_arena::trial::PointAgent;
 
 use super::batch::{interrupt_flag, stopped_or_failed};
 use super::flags::{PaceFlag, TunnelArgs, TunnelEnvFlag};

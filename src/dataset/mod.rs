@@ -19,7 +19,7 @@
 //!   (C * RBF + White, normalize_y, no restarts), fitted sequentially.
 //!
 //! Seeds: every moth's parameters, every trial's plume, sensor noise and start heading, the
-//! choice of trials and the row cap come from [`crate::util::derive_seed`] of the master seed,
+//! choice of trials and the row cap come from [`crate::seeds::derive_seed`] of the master seed,
 //! so the same seed gives the same bytes in every file, whatever the number of threads.
 //!
 //! Rows kept: the exact GP fit is O(N^3). The paper kept half of the trials "to reduce the
@@ -42,10 +42,11 @@ pub mod pipeline;
 pub mod recording;
 pub mod rows;
 
+pub use crate::seeds::MothTrialSeeds;
 pub use crate::sensor::SensorArray;
 pub use error::DatasetError;
 pub use interp::{InterpOptions, WindowGp, fit_window, interpolate_recording};
-pub use moth::{MothParams, MothVariability, TrialOutcome, TrialSeeds, run_trial};
+pub use moth::{MothParams, MothVariability, TrialOutcome, run_trial};
 pub use pipeline::{
     BuildOptions, BuildResult, DEFAULT_MAX_ROWS, SuccessRate, Summary, SynthOptions,
     build_training, read_recordings_dir, synth,

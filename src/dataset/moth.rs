@@ -30,10 +30,10 @@ use crate::arena::Arena;
 use crate::controller::{PMothMachine, PMothParams, PMothPhase};
 use crate::motion::{BodyVelocity, Pose2};
 use crate::plume::Plume;
+use crate::seeds::{self, MothTrialSeeds};
 use crate::sensor::SensorArray;
-use crate::sim::{
+use crate::trial::{
     Behaviour, Body, Clocks, Driver, Observer, Outcome, PointBody, Rules, SuccessCheck, run_agent,
-    streams,
 };
 
 /// One moth's body, senses and behaviour (SI units).
@@ -214,17 +214,6 @@ impl MothParams {
     }
 }
 
-/// The seeds of one trial (from [`crate::util::derive_seed`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TrialSeeds {
-    /// The plume's randomness (meander, filament noise).
-    pub plume: u64,
-    /// The sensor array's ADC noise.
-    pub array: u64,
-    /// The moth's start heading and its walking noise.
-    pub moth: u64,
-}
-
 /// What one trial produced.
 #[derive(Debug, Clone)]
 pub struct TrialOutcome {
@@ -262,22 +251,22 @@ pub const START_HEADING_SD_RAD: f64 = 0.3;
 
 /// One trial in `arena` (which must have a sensor array): the moth starts at the arena's first
 /// start pose, the trial ends at success (within `success_radius_m`, judged at the camera's
-/// frames) or at the time limit. It runs through the stepping core ([`crate::sim::run_agent`]):
+/// frames) or at the time limit. It runs through the stepping core ([`crate::trial::run_agent`]):
 /// the moth is a [`PointBody`] driven by its own [`Behaviour`], and the camera with the
 /// sensor array is an [`Observer`]. The moth moves on the physics clock and senses on the
 /// plume clock (equal in the shipped tunnels).
 pub fn run_trial(
     arena: &Arena,
     moth: &MothParams,
-    seeds: TrialSeeds,
+    seeds: MothTrialSeeds,
 ) -> Result<TrialOutcome, DatasetError> {
     let array_cfg = DatasetError::require_array(arena)?;
-    let mut plume = Plume::new(arena, streams::purpose_stream(seeds.plume));
+    let mut plume = Plume::new(arena, seeds::purpose_stream(seeds.plume));
     let mut camera = Camera {
-        array: SensorArray::new(array_cfg, streams::purpose_stream(seeds.array)),
+        array: SensorArray::new(array_cfg, seeds::purpose_stream(seeds.array)),
         recording: Recording::new(array_cfg.len()),
     };
-    let mut moth_rng = streams::purpose_stream(seeds.moth);
+    let mut moth_rng = seeds::purpose_stream(seeds.moth);
     let start0 = arena.starts[0];
     let z: f64 = StandardNormal.sample(&mut moth_rng);
     let start = Pose2 {

@@ -7,20 +7,13 @@ use serde::Serialize;
 
 use super::DatasetError;
 use super::interp::{InterpOptions, interpolate_recording};
-use super::moth::{MothParams, MothVariability, TrialSeeds, run_trial};
+use super::moth::{MothParams, MothVariability, run_trial};
 use super::recording::Recording;
 use super::rows::{Row, cap_rows, select_trials, training_csv, trial_rows};
 use crate::arena::Arena;
-use crate::experiment::stats::{Z_95, wilson_interval};
-use crate::sim::streams;
-use crate::util::{InputFile, derive_seed, write_atomic};
-
-const PURPOSE_MOTH: u64 = 0x6d6f_7468; // "moth"
-const PURPOSE_PLUME: u64 = 0x706c_756d; // "plum"
-const PURPOSE_ARRAY: u64 = 0x6172_7279; // "arry"
-const PURPOSE_START: u64 = 0x7374_7274; // "strt"
-const PURPOSE_SELECT: u64 = 0x7365_6c65; // "sele"
-const PURPOSE_CAP: u64 = 0x6361_7072; // "capr"
+use crate::seeds::{self, MothTrialSeeds, PURPOSE_CAP, PURPOSE_MOTH, PURPOSE_SELECT, derive_seed};
+use crate::stats::{Z_95, wilson_interval};
+use crate::util::{InputFile, write_atomic};
 
 /// Rows the default training set keeps \[ours]: an exact GP fit is O(N^3); at 1500 rows
 /// `cpt-arena train` takes a few seconds in release, while the selected trials give several
@@ -280,7 +273,7 @@ pub struct RecordingMeta {
     /// Index of the trial of that moth (0-based).
     pub trial: usize,
     /// The seeds this trial ran with.
-    pub seeds: TrialSeeds,
+    pub seeds: MothTrialSeeds,
     /// This moth's parameters (the typical moth with its variability drawn).
     pub moth_params: MothParams,
     /// The moth reached the source (checked at the camera frames).
@@ -386,7 +379,7 @@ pub fn synth(
 
     let moths: Vec<MothParams> = (0..opts.moths)
         .map(|m| {
-            let mut rng = streams::purpose_stream(derive_seed(opts.seed, m as u64, PURPOSE_MOTH));
+            let mut rng = seeds::purpose_stream_of(opts.seed, m as u64, PURPOSE_MOTH);
             opts.moth.draw(&opts.variability, &mut rng)
         })
         .collect();
@@ -404,11 +397,7 @@ pub fn synth(
         .into_par_iter()
         .map(|i| {
             let m = i / opts.trials_per_moth;
-            let seeds = TrialSeeds {
-                plume: derive_seed(opts.seed, i as u64, PURPOSE_PLUME),
-                array: derive_seed(opts.seed, i as u64, PURPOSE_ARRAY),
-                moth: derive_seed(opts.seed, i as u64, PURPOSE_START),
-            };
+            let seeds = seeds::moth_trial_seeds(opts.seed, i as u64);
             let outcome = run_trial(arena, &moths[m], seeds)?;
             let csv = rec_dir.join(&names[i]);
             write_atomic(&csv, outcome.recording.to_csv().as_bytes())

@@ -39,7 +39,7 @@ pub fn trial_rows(c: &[f64], x: &[f64], y: &[f64], downwind_rad: f64) -> Vec<Row
 pub fn select_trials(success: &[bool], seed: u64) -> Vec<usize> {
     let ok: Vec<usize> = (0..success.len()).filter(|&i| success[i]).collect();
     let want = (success.len() / 2).max(1).min(ok.len());
-    let mut rng = crate::sim::streams::purpose_stream(seed);
+    let mut rng = crate::seeds::purpose_stream(seed);
     let mut chosen: Vec<usize> = index::sample(&mut rng, ok.len(), want)
         .into_iter()
         .map(|k| ok[k])
@@ -54,7 +54,7 @@ pub fn cap_rows(rows: Vec<Row>, max_rows: usize, seed: u64) -> Vec<Row> {
     if rows.len() <= max_rows {
         return rows;
     }
-    let mut rng = crate::sim::streams::purpose_stream(seed);
+    let mut rng = crate::seeds::purpose_stream(seed);
     let mut keep = index::sample(&mut rng, rows.len(), max_rows).into_vec();
     keep.sort_unstable();
     keep.into_iter().map(|i| rows[i]).collect()

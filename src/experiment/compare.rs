@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::TrialRecord;
 use super::batch::{BatchError, Experiment, read_batch};
-use super::stats::{
+use crate::stats::{
     RateTable, Z_95, fisher_exact_worse, mcnemar_exact_worse, rate, wilson_interval,
 };
 use crate::trial::Outcome;

@@ -22,11 +22,11 @@ use crate::controller::{Controller, GP_INPUTS};
 use crate::gp::GpModel;
 use crate::robot::Robot;
 use crate::sensor::Mics5524Params;
-use crate::sim::{Observer, OdourField, PointAgent};
+use crate::trial::{Observer, OdourField, PointAgent};
 use crate::trial::{
-    Sensing, TrialError, TrialOptions, TrialSeeds, run_point_trial_observed, run_trial_observed,
+    Sensing, TrialError, TrialOptions, run_point_trial_observed, run_trial_observed,
 };
-use crate::util::{InputFile, derive_seed};
+use crate::util::InputFile;
 
 pub mod batch;
 pub mod compare;
@@ -38,7 +38,6 @@ mod record;
 pub mod rehearse;
 pub mod replay;
 pub mod run;
-pub mod stats;
 pub mod sweep;
 pub mod tunnel;
 
@@ -670,7 +669,7 @@ impl Setup {
         record: bool,
         observers: &mut [&mut dyn Observer],
     ) -> Result<TrialRun, TrialError> {
-        let seeds = trial_seeds(master, index);
+        let seeds = crate::seeds::trial_seeds(master, index);
         let start_index = self
             .inputs
             .start_index
@@ -775,15 +774,6 @@ impl Files<'_> {
             displacement_scale,
             inputs,
         })
-    }
-}
-
-/// Seeds of trial `index` under `master`: environment and controller streams derived from
-/// (master, index) alone.
-pub fn trial_seeds(master: u64, index: u64) -> TrialSeeds {
-    TrialSeeds {
-        environment: derive_seed(master, index, 0),
-        controller: derive_seed(master, index, 1),
     }
 }
 

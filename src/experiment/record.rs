@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize, Serializer};
 use super::Inputs;
 use crate::arena::Pose2;
 use crate::controller::ControllerFailure;
-use crate::trial::{NumericalError, Outcome, TrialResult, TrialSeeds};
+use crate::seeds::TrialSeeds;
+use crate::trial::{NumericalError, Outcome, TrialResult};
 
 /// One finished trial of an experiment: its index, seeds, outcome and metrics, and the hashes
 /// of the inputs and the program version that produced it. One line of `trials.jsonl`
@@ -19,7 +20,7 @@ pub struct TrialRecord {
     /// Which of the arena's `[[start]]` poses it began from (`index` modulo their count).
     pub start_index: usize,
     /// Environment and controller seeds, derived from (master seed, index) by
-    /// [`super::trial_seeds`].
+    /// [`crate::seeds::trial_seeds`].
     pub seeds: TrialSeeds,
     /// How the trial ended.
     pub outcome: Outcome,

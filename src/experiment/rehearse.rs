@@ -10,10 +10,11 @@ use super::batch::{
 };
 use super::compare::{CompareError, Comparison, compare};
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
-use super::stats::{Z_95, wilson_interval};
+use super::plume_map::mean_plume_under_paths;
 use super::{ControllerKind, Setup, SetupError, model_or_default};
 use crate::controller::external::ExternalSpec;
 use crate::report::rehearsal::{RehearsedController, rehearsal_figure};
+use crate::stats::{Z_95, wilson_interval};
 use crate::trial::TrialError;
 use crate::util::{OutputDirError, WriteError, write_result};
 
@@ -299,7 +300,9 @@ impl RehearsalPlan {
             })
             .collect();
         let seed = runs.first().map_or(0, |r| r.record.seeds.environment);
-        let svg = rehearsal_figure(&self.setups[0].arena, seed, self.spec.trials, &controllers);
+        let arena = &self.setups[0].arena;
+        let (grid, mean) = mean_plume_under_paths(arena, seed);
+        let svg = rehearsal_figure(arena, (&grid, &mean), self.spec.trials, &controllers);
         write_result(path, svg.as_bytes())?;
         Ok(())
     }

@@ -10,7 +10,7 @@ use super::{BodyChoice, Setup, TrialRun};
 use crate::arena::{Arena, Boundary, Obstacle};
 use crate::controller::Motion;
 use crate::plume::Plume;
-use crate::sim::{Observer, Sample};
+use crate::trial::{Observer, Sample};
 
 /// The replay format's name, in every `replay.json`.
 pub const REPLAY_FORMAT: &str = "cpt-arena-replay";

@@ -2,6 +2,7 @@
 //! batch), with its trajectory, written as `trial.json`, `trajectory.csv` and `trajectory.svg`.
 use std::path::Path;
 
+use super::plume_map::mean_plume_under_paths;
 use super::{Setup, TrialFile, TrialRun};
 use crate::report::trajectory::{trajectory_csv, trajectory_figure, trial_path_to_end};
 use crate::trial::TrialError;
@@ -50,7 +51,7 @@ fn refuse_other_run(dir: &Path, setup: &Setup, master: u64) -> Result<(), RunErr
 /// - `trial.json` ([`TrialFile`]): program and version, the inputs with their SHA-256, the
 ///   master seed and the trial's record and poses;
 /// - `trajectory.csv` ([`trajectory_csv`]): one row per sensor sample;
-/// - `trajectory.svg`: the path over the trial's mean plume ([`trajectory_figure`]);
+/// - `trajectory.svg`: the path over the trial's mean plume ([`trajectory_figure`] over [`mean_plume_under_paths`]);
 /// - `replay.json` ([`super::replay::Replay`]): what `cpt-arena view` replays.
 ///
 /// # Errors
@@ -75,9 +76,10 @@ pub fn run_one(setup: &Setup, master: u64, dir: &Path) -> Result<TrialRun, RunEr
     )?;
     let r = &run.result;
     let name = &setup.inputs.controller;
+    let (grid, mean) = mean_plume_under_paths(&setup.arena, run.record.seeds.environment);
     let svg = trajectory_figure(
         &setup.arena,
-        run.record.seeds.environment,
+        (&grid, &mean),
         &[trial_path_to_end(name.clone(), r)],
         &format!(
             "{name} in {}: {} after {:.1} s (trial {}, seed {})",

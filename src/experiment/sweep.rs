@@ -11,7 +11,7 @@ use super::batch::{
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
 use super::{BodySpec, ControllerSpec, Setup, SetupError};
 use crate::report::svg::{RateSeries, rate_chart_svg};
-use crate::sim::PointAgent;
+use crate::trial::PointAgent;
 use crate::util::{CsvText, OutputDirError, WriteError, write_result};
 
 /// A swept file parameter.

@@ -29,18 +29,21 @@ use super::batch::{
     Summary, merge_shards, read_batch, run_batch,
 };
 use super::limits::{LimitError, check_jobs, check_trials};
-use super::stats::{
-    RateTable, Z_95, fisher_exact_two_sided, mean_sd, student_t_test, wilson_interval,
-};
+use super::plume_map::mean_concentration_ppm;
 use super::{BodySpec, ControllerKind, OdourInput, Setup, SetupError, SharedOdour};
 use crate::arena::Arena;
+use crate::arena::FieldGrid;
 use crate::dataset::interp::InterpOptions;
 use crate::dataset::{ArrayRecord, DatasetError};
 use crate::odour::{MeanField, ReplayField, record_array};
-use crate::plume::{FieldGrid, mean_concentration_ppm};
-use crate::sim::OdourField;
-use crate::sim::PointAgent;
-use crate::util::{InputFile, OutputDirError, WriteError, derive_seed, write_result};
+use crate::report::tunnel::{TunnelCellBars, TunnelPanel, tunnel_figure};
+use crate::seeds::{PURPOSE_RECORD, derive_seed};
+use crate::stats::{
+    RateTable, Z_95, fisher_exact_two_sided, mean_sd, student_t_test, wilson_interval,
+};
+use crate::trial::OdourField;
+use crate::trial::PointAgent;
+use crate::util::{InputFile, OutputDirError, WriteError, write_result};
 
 /// The controllers of the experiment, in the order the paper reports them.
 pub const CONTROLLERS: [ControllerKind; 3] = [
@@ -73,10 +76,6 @@ pub struct Example {
     /// GP's trial 0 from each start, with its trajectory.
     pub paths: Vec<crate::trial::TrialResult>,
 }
-
-/// Seed purpose of an environment's odour record (with the environment's number as the
-/// index), apart from the trials' purposes 0 and 1.
-const PURPOSE_RECORD: u64 = 7;
 
 /// What the agent senses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -350,7 +349,7 @@ impl TunnelPlan {
             .sensor_array
             .as_ref()
             .expect("checked in new")
-            .with_wall_rows(&arena.field);
+            .with_wall_rows([arena.field.y_min_m, arena.field.y_max_m]);
         if self.spec.odour == OdourMode::Live {
             let seed = derive_seed(self.spec.master_seed, k as u64, PURPOSE_RECORD);
             let map = mean_concentration_ppm(arena, seed, grid, 40.0, 0.1);
@@ -515,8 +514,34 @@ impl TunnelPlan {
         let mut json = serde_json::to_string_pretty(result).expect("serialisable");
         json.push('\n');
         write_result(&out.join("summary.json"), json.as_bytes())?;
-        let svg =
-            crate::report::tunnel::tunnel_figure(result, &self.arenas, &self.spec.envs, examples);
+        let panels: Vec<TunnelPanel> = self
+            .spec
+            .envs
+            .iter()
+            .zip(&self.arenas)
+            .zip(examples)
+            .map(|((env, arena), example)| TunnelPanel {
+                name: &env.name,
+                letter: &env.letter,
+                arena,
+                cells: result
+                    .cells
+                    .iter()
+                    .filter(|c| c.env == env.name)
+                    .map(|c| TunnelCellBars {
+                        start: c.start,
+                        controller: c.controller,
+                        rate: c.rate,
+                        rate_ci95: c.rate_ci95,
+                        paper: c.paper,
+                        sinuosity: c.sinuosity,
+                    })
+                    .collect(),
+                map: (&example.grid, &example.map),
+                paths: &example.paths,
+            })
+            .collect();
+        let svg = tunnel_figure(result.trials, result.odour.as_str(), &panels);
         write_result(&out.join("tunnel.svg"), svg.as_bytes())?;
         Ok(())
     }

@@ -19,7 +19,7 @@
 //! diffusion in a room, the straws' small eddies in the tunnels), is kept out of obstacles and
 //! inside side walls, and is removed when it leaves
 //! the field or fades below the floor. The parameters and their sources are in
-//! [`crate::arena::PlumeConfig`]; the statistics they were chosen by in [`stats`].
+//! [`crate::arena::PlumeConfig`]; the statistics they were chosen by in the plume map's `stats`.
 //!
 //! Frames and streams: every random force is drawn along and across the wind, the meander
 //! depends only on the distance downwind, and each filament carries its own random stream
@@ -52,11 +52,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::arena::{Arena, Boundary, Emission};
 
-pub mod fit;
-mod grid;
-pub mod stats;
 mod wind;
-pub use grid::{FieldGrid, mean_concentration_ppm};
 pub use wind::WindField;
 
 /// (2 pi)^(3/2): the normalisation of a 3-D Gaussian.
@@ -340,12 +336,9 @@ impl Plume {
         }
     }
 
-    /// A plume whose randomness is the plume stream of `seed` ([`crate::sim::streams`]).
+    /// A plume whose randomness is the plume stream of `seed` ([`crate::seeds`]).
     pub fn from_seed(arena: &Arena, seed: u64) -> Plume {
-        Plume::new(
-            arena,
-            crate::sim::streams::stream(seed, crate::sim::streams::PLUME),
-        )
+        Plume::new(arena, crate::seeds::stream(seed, crate::seeds::PLUME))
     }
 
     /// Simulated time, s.
@@ -664,6 +657,13 @@ impl Plume {
         for (p, o) in points.iter().zip(out.iter_mut()) {
             *o = self.concentration_ppm(p.0, p.1);
         }
+    }
+}
+
+/// The plume as the floor sensor array reads it.
+impl crate::sensor::ConcentrationField for Plume {
+    fn concentrations_ppm(&self, points: &[(f64, f64)], out: &mut [f64]) {
+        Plume::concentrations_ppm(self, points, out);
     }
 }
 

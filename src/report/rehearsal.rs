@@ -1,5 +1,5 @@
 //! The rehearsal's figure: success bars beside one example trajectory per controller.
-use crate::arena::Arena;
+use crate::arena::{Arena, FieldGrid};
 use crate::trial::TrialResult;
 
 use super::svg::{RateBar, rate_bars_svg, side_by_side};
@@ -20,12 +20,12 @@ pub struct RehearsedController<'a> {
 }
 
 /// The success bars of `controllers` (`trials` each, 95 % Wilson intervals, the paper's rates
-/// as markers) beside their trials 0 over the mean plume of environment seed
-/// `environment_seed` (the same plume for every controller), coloured by controller state.
-/// SVG text.
+/// as markers) beside their trials 0 over `mean`, the mean plume of their trials 0 (a grid and
+/// its mean concentration per cell, ppm: the same plume for every controller), coloured by
+/// controller state. SVG text.
 pub fn rehearsal_figure(
     arena: &Arena,
-    environment_seed: u64,
+    mean: (&FieldGrid, &[f64]),
     trials: u64,
     controllers: &[RehearsedController<'_>],
 ) -> String {
@@ -49,7 +49,7 @@ pub fn rehearsal_figure(
         .collect();
     let map = trajectory_figure(
         arena,
-        environment_seed,
+        mean,
         &paths,
         "trial 0 of each controller (same plume), coloured by controller state",
     );

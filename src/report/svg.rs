@@ -458,7 +458,7 @@ pub struct PathView<'a> {
 /// paths coloured by controller state.
 pub fn trajectory_svg(
     arena: &Arena,
-    mean_ppm: Option<(&crate::plume::FieldGrid, &[f64])>,
+    mean_ppm: Option<(&crate::arena::FieldGrid, &[f64])>,
     paths: &[PathView<'_>],
     title: &str,
 ) -> String {

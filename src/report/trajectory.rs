@@ -1,17 +1,9 @@
 //! A trial's path as a figure (over the arena and the trial's mean plume) and as CSV.
-use crate::arena::Arena;
-use crate::plume::{FieldGrid, mean_concentration_ppm};
+use crate::arena::{Arena, FieldGrid};
 use crate::trial::{TrajectoryRow, TrialResult};
 use crate::util::CsvText;
 
 use super::svg::{PathView, trajectory_svg};
-
-/// Cells along the field's longer side of the mean plume drawn under the paths.
-const MEAN_PLUME_CELLS: usize = 36;
-/// Simulated time the mean plume under the paths is averaged over, s.
-const MEAN_PLUME_S: f64 = 40.0;
-/// Time between the mean plume's samples, s.
-const MEAN_PLUME_SAMPLE_S: f64 = 0.1;
 
 /// A trial's path for [`trajectory_figure`]: its start pose, then the robot's position at
 /// every sensor sample of its trajectory, each with the controller's state.
@@ -29,24 +21,16 @@ pub fn trial_path_to_end<'a>(label: String, result: &'a TrialResult) -> PathView
     path
 }
 
-/// The arena, the mean plume of environment seed `environment_seed` (40 s, on its own, at
-/// 36 cells along the field's longer side), the source with its success circle, and `paths`
-/// coloured by controller state, under `title`. SVG text.
+/// The arena, a mean plume (`mean`: a grid and its mean concentration per cell, ppm), the
+/// source with its success circle, and `paths` coloured by controller state, under `title`.
+/// SVG text.
 pub fn trajectory_figure(
     arena: &Arena,
-    environment_seed: u64,
+    mean: (&FieldGrid, &[f64]),
     paths: &[PathView<'_>],
     title: &str,
 ) -> String {
-    let grid = FieldGrid::new(&arena.field, MEAN_PLUME_CELLS);
-    let mean = mean_concentration_ppm(
-        arena,
-        environment_seed,
-        &grid,
-        MEAN_PLUME_S,
-        MEAN_PLUME_SAMPLE_S,
-    );
-    trajectory_svg(arena, Some((&grid, &mean)), paths, title)
+    trajectory_svg(arena, Some(mean), paths, title)
 }
 
 /// `trajectory.csv`: `t_s,x_m,y_m,heading_rad,volts,state`, one row per sensor sample (time to

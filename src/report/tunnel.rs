@@ -2,26 +2,51 @@
 //! and 13c): per environment, the success bars of every (start, controller) cell with their
 //! 95 % Wilson intervals and the paper's figure as a marker where its text gives one, the
 //! sinuosity index (mean +- sd), and GP's trial 0 from each start.
-use crate::arena::Arena;
-use crate::experiment::tunnel::{Example, TunnelEnv, TunnelResult};
+use crate::arena::{Arena, FieldGrid};
+use crate::trial::TrialResult;
 
 use super::svg::{RateBar, rate_bars_svg, side_by_side, trajectory_svg, value_bars_svg};
 use super::trajectory::trial_path_to_end;
 
-/// The figure of `result` (SVG text); `arenas`, `envs` and `examples` in the order of the
-/// result's environments.
-pub fn tunnel_figure(
-    result: &TunnelResult,
-    arenas: &[Arena],
-    envs: &[TunnelEnv],
-    examples: &[Example],
-) -> String {
+/// One (start, controller) cell of an environment's bars.
+pub struct TunnelCellBars<'a> {
+    /// The start pose's index in the arena.
+    pub start: usize,
+    /// The controller's name.
+    pub controller: &'a str,
+    /// Success rate, 0..1.
+    pub rate: f64,
+    /// Its 95 % Wilson interval, [low, high].
+    pub rate_ci95: [f64; 2],
+    /// The paper's figure for the cell, when its text gives one: (successes, trials).
+    pub paper: Option<[u64; 2]>,
+    /// Mean and sample sd of the sinuosity index.
+    pub sinuosity: Option<[f64; 2]>,
+}
+
+/// One environment of the figure.
+pub struct TunnelPanel<'a> {
+    /// Its name in the outputs (`open`, `obstacle`).
+    pub name: &'a str,
+    /// The paper's letter for it (`A`, `B`).
+    pub letter: &'a str,
+    /// Its arena.
+    pub arena: &'a Arena,
+    /// Its cells, in the order the bars are drawn.
+    pub cells: Vec<TunnelCellBars<'a>>,
+    /// The map drawn under the example trajectories: its grid and one value per cell.
+    pub map: (&'a FieldGrid, &'a [f64]),
+    /// GP's trial 0 from each start, with its trajectory.
+    pub paths: &'a [TrialResult],
+}
+
+/// The figure (SVG text) of `panels`: `trials` per cell, the odour sensed named `odour`.
+pub fn tunnel_figure(trials: u64, odour: &str, panels: &[TunnelPanel<'_>]) -> String {
     let mut parts = Vec::new();
-    for ((env, arena), example) in envs.iter().zip(arenas).zip(examples) {
-        let bars: Vec<RateBar> = result
+    for env in panels {
+        let bars: Vec<RateBar> = env
             .cells
             .iter()
-            .filter(|c| c.env == env.name)
             .map(|c| RateBar {
                 label: format!("s{} {}", c.start, c.controller),
                 rate: c.rate,
@@ -33,17 +58,13 @@ pub fn tunnel_figure(
         parts.push(rate_bars_svg(
             &format!(
                 "environment {} ({}): success within the radius, {} trials per cell, odour {} (95 % Wilson)",
-                env.letter,
-                env.name,
-                result.trials,
-                result.odour.as_str()
+                env.letter, env.name, trials, odour
             ),
             &bars,
         ));
-        let sinuosity: Vec<RateBar> = result
+        let sinuosity: Vec<RateBar> = env
             .cells
             .iter()
-            .filter(|c| c.env == env.name)
             .map(|c| {
                 let [mean, sd] = c.sinuosity.unwrap_or([0.0, 0.0]);
                 RateBar {
@@ -65,7 +86,7 @@ pub fn tunnel_figure(
             top,
             &|v| format!("{v:.1}"),
         ));
-        let paths: Vec<_> = example
+        let paths: Vec<_> = env
             .paths
             .iter()
             .enumerate()
@@ -74,8 +95,8 @@ pub fn tunnel_figure(
             })
             .collect();
         parts.push(trajectory_svg(
-            arena,
-            Some((&example.grid, &example.map)),
+            env.arena,
+            Some(env.map),
             &paths,
             &format!(
                 "environment {}: GP's trial 0 from each start over the odour's mean map",

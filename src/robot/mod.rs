@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 mod error;
 pub mod motor;
 mod params;
-pub mod show;
 mod urdf;
 pub mod wheels;
 
@@ -188,15 +187,6 @@ impl Robot {
     /// `rim / sqrt(2)` with 45-degree rollers.
     pub fn max_omnidirectional_speed_mps(&self) -> f64 {
         self.max_forward_speed_mps() * self.params.wheels.roller_angle_rad.sin()
-    }
-
-    /// The displacement scale derived from moth and robot speeds ([`crate::controller::
-    /// derived_displacement_scale`]) for a control period of `control_period_s`, s.
-    pub fn derived_displacement_scale(&self, control_period_s: f64) -> f64 {
-        crate::controller::derived_displacement_scale(
-            self.max_omnidirectional_speed_mps(),
-            control_period_s,
-        )
     }
 }
 

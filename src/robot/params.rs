@@ -41,9 +41,8 @@ pub struct RobotParams {
     /// Robot metres per moth metre: how the controllers scale the moth-scale displacements and
     /// speeds they produce (a command-line `--scale` overrides it) [paper 6.1: "scaled according
     /// to the real environment"]. Derived from moth and robot speeds
-    /// ([`crate::controller::derived_displacement_scale`], [`crate::robot::Robot::
-    /// derived_displacement_scale`]): the moth's top walking speed becomes the robot's top speed
-    /// in every direction. Default 27.7, the shipped robot's value at the paper's 0.4 s control
+    /// (`trial::derived_displacement_scale`, where robot and moth meet): the moth's top walking
+    /// speed becomes the robot's top speed in every direction. Default 27.7, the shipped robot's value at the paper's 0.4 s control
     /// period; a robot with other wheels or motors should state its own.
     #[serde(default = "default_scale")]
     pub displacement_scale: f64,

@@ -221,25 +221,6 @@ fn hull_of_a_square_with_inner_points() {
 }
 
 #[test]
-fn the_shipped_displacement_scale_is_derived_from_moth_and_robot_speeds() {
-    let robot = Robot::load(robots_dir().join("mecanum.toml")).unwrap();
-    // 45-degree rollers: the worst direction gets rim / sqrt(2)
-    let rim = robot.max_forward_speed_mps();
-    assert!((robot.max_omnidirectional_speed_mps() - rim / 2f64.sqrt()).abs() < 1e-12);
-    // the paper's 0.4 s control period
-    let derived = robot.derived_displacement_scale(0.4);
-    assert!(
-        (robot.params.displacement_scale - derived).abs() < 0.05,
-        "shipped {} against derived {derived:.3}: update robots/mecanum.toml",
-        robot.params.displacement_scale
-    );
-    // at that scale the moth's top walking speed is the robot's speed in every direction
-    let body =
-        crate::controller::MOTH_TOP_SPEED_MPS * derived * crate::controller::MOTH_WINDOW_S / 0.4;
-    assert!((body - robot.max_omnidirectional_speed_mps()).abs() < 1e-12);
-}
-
-#[test]
 fn the_toml_key_table_matches_the_structs() {
     // every key the shipped parameters write is listed in its table, and every listed key is
     // written or is optional

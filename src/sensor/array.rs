@@ -7,7 +7,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{Mics5524, Mics5524Params, SampleClock};
-use crate::plume::Plume;
+
+/// What the array's sensors sit in: a concentration at any point (the plume implements it).
+pub trait ConcentrationField {
+    /// The concentration at every point of `points` (x, y in metres), ppm, written into `out`.
+    fn concentrations_ppm(&self, points: &[(f64, f64)], out: &mut [f64]);
+}
 
 /// The sensor array's grid and sensor model. Sensors are numbered x-major, y inner, as the
 /// paper lists them: `s00 = (x_m[0], y_m[0])`, `s01 = (x_m[0], y_m[1])`, ...
@@ -50,13 +55,13 @@ impl SensorArrayConfig {
             .collect()
     }
 
-    /// The same grid with a row of sensors under each of the field's side walls (y = the
+    /// The same grid with a row of sensors under each of the side walls at `walls_y_m` (the
     /// field's `y_min_m` and `y_max_m`, where the grid has none yet): the paper's 9 x 5 array of
     /// the simulation experiment, "additional sensors installed under the walls for the CPT
     /// agent's initial positions" [paper 5.1].
-    pub fn with_wall_rows(&self, field: &crate::arena::Field) -> SensorArrayConfig {
+    pub fn with_wall_rows(&self, walls_y_m: [f64; 2]) -> SensorArrayConfig {
         let mut y_m = self.y_m.clone();
-        for wall in [field.y_min_m, field.y_max_m] {
+        for wall in walls_y_m {
             if !y_m.iter().any(|y| (y - wall).abs() < 1e-9) {
                 y_m.push(wall);
             }
@@ -150,7 +155,7 @@ impl SensorArray {
     /// Called once per plume step of `dt_s`, before the plume advances: when a sample is due,
     /// the sensors integrate the plume at their positions over the time since the last sample
     /// and are read.
-    pub fn step(&mut self, dt_s: f64, plume: &Plume) {
+    pub fn step(&mut self, dt_s: f64, plume: &impl ConcentrationField) {
         if self.clock.due_then_advance(dt_s) {
             let dt_sensor = self.time_s - self.last_sample_s;
             self.last_sample_s = self.time_s;

@@ -8,7 +8,7 @@
 //! - Output: AOUT = Vcc RL / (RL + Rs); the ADC adds Gaussian noise and quantises.
 mod array;
 
-pub use array::{SensorArray, SensorArrayConfig};
+pub use array::{ConcentrationField, SensorArray, SensorArrayConfig};
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -1,40 +1,38 @@
 //! Trials: from (arena, body, controller, seeds) to an outcome and its metrics (paper 6.1;
-//! MODELS.md sections 1 and 10). [`run_trial`] runs the Mecanum robot, [`run_point_trial`] the
-//! moth-scale point agent; both build the body, its sensor and the streams, and hand them to the
-//! stepping core ([`crate::sim::run_agent`]), whose loop is the one place where the parts meet:
+//! MODELS.md sections 1 and 10). Every run of the crate steps through this module's core
+//! ([`run_agent`], [`stepping`]): [`run_trial`] runs the Mecanum robot, [`run_point_trial`] the
+//! moth-scale point agent (both build the body, its sensor and the streams, and hand them to the
+//! core), the training pipeline's synthetic moth drives its own [`Behaviour`]
+//! ([`crate::dataset::run_trial`]), and [`run_environment`] runs the plume alone (plume maps,
+//! mean plumes). The core's loop is the one place where the parts meet:
 //!
 //! plume.step -> sensor.step at the sensor inlet -> (every sensor period) ADC sample ->
 //! (every control period) controller.tick -> the body (the robot: feedforward PWM -> motors,
 //! wheels, rapier) -> pose -> success / left the field / time limit.
 //!
 //! Seeds: the environment seed drives the plume, the sensor's ADC noise and the wheels' speed
-//! factors; the controller seed drives the controller's own stream ([`crate::sim::streams`]).
+//! factors; the controller seed drives the controller's own stream ([`crate::seeds`]).
 //! Two controllers given the same environment seed face the same plume realisation.
 use rand::RngExt as _;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use crate::arena::{Arena, Pose2};
 use crate::controller::{Controller, ControllerFailure, ControllerSetup, Pace};
 use crate::plume::Plume;
 use crate::robot::Robot;
+use crate::seeds;
 use crate::sensor::{Mics5524, Mics5524Params};
-use crate::sim::{
-    Body, Clocks, Driver, Observer, Odour, OdourField, PhaseShifted, PointAgent, Rules, RunEnd,
-    Sample, streams,
-};
 use crate::world::{World, WorldError};
 
-pub use crate::sim::streams::{controller_stream, environment_streams};
-pub use crate::sim::{NumericalError, Outcome};
+mod body;
+pub mod stepping;
 
-/// The two seeds of a trial.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TrialSeeds {
-    /// Plume, meander and sensor noise.
-    pub environment: u64,
-    /// The controller's own random stream.
-    pub controller: u64,
-}
+pub use crate::seeds::{TrialSeeds, controller_stream, environment_streams};
+pub use body::{Body, PointAgent, PointBody};
+pub use stepping::{
+    Behaviour, Clocks, Driver, NumericalError, Observer, Odour, OdourField, Outcome, PhaseShifted,
+    Rules, RunEnd, Sample, SuccessCheck, run_agent, run_environment,
+};
 
 /// Choices of one trial beyond the arena and robot files.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,6 +149,17 @@ pub enum TrialError {
     },
 }
 
+/// The displacement scale derived from the moth's and `robot`'s speeds for a control period of
+/// `control_period_s`, s: where the robot meets the moth, the moth's top walking speed becomes
+/// the robot's top speed in every direction ([`crate::controller::derived_displacement_scale`]
+/// of [`Robot::max_omnidirectional_speed_mps`]).
+pub fn derived_displacement_scale(robot: &Robot, control_period_s: f64) -> f64 {
+    crate::controller::derived_displacement_scale(
+        robot.max_omnidirectional_speed_mps(),
+        control_period_s,
+    )
+}
+
 /// Each wheel's true-speed factor (FL, FR, RL, RR) for a trial: 1 + `spread` z, z standard
 /// normal, clipped to 3 `spread` either side of 1 and to at least 0.05, from stream 3 of the
 /// environment seed (apart from the plume's and the sensor noise's). All 1 when `spread` is 0.
@@ -158,7 +167,7 @@ pub fn wheel_factors(spread: f64, environment_seed: u64) -> [f64; 4] {
     if spread <= 0.0 {
         return [1.0; 4];
     }
-    let mut rng = streams::stream(environment_seed, streams::WHEELS);
+    let mut rng = seeds::stream(environment_seed, seeds::WHEELS);
     std::array::from_fn(|_| {
         let z: f64 = rng.sample(rand_distr::StandardNormal);
         (1.0 + spread * z.clamp(-3.0, 3.0)).max(0.05)
@@ -359,7 +368,7 @@ fn run_body(
     let shifted;
     let odour = match odour {
         Odour::Field(field) if field.period_s().is_some() => {
-            let mut rng = streams::stream(seeds.environment, streams::ODOUR_PHASE);
+            let mut rng = seeds::stream(seeds.environment, seeds::ODOUR_PHASE);
             let u: f64 = rng.random();
             shifted = PhaseShifted {
                 field,
@@ -398,7 +407,7 @@ fn run_body(
     for o in extra.iter_mut() {
         observers.push(&mut **o);
     }
-    let end = crate::sim::run_agent(
+    let end = run_agent(
         arena,
         plume.as_mut(),
         &clocks,

@@ -262,3 +262,22 @@ fn the_result_reports_the_start_pose_as_given_not_as_rapier_rounds_it() {
     let r = run_trial(&a, &robot(), &mut PMoth::default(), seeds, &options).unwrap();
     assert_eq!(r.start, a.starts[0]);
 }
+
+#[test]
+fn the_shipped_displacement_scale_is_derived_from_moth_and_robot_speeds() {
+    let robot = robot();
+    // 45-degree rollers: the worst direction gets rim / sqrt(2)
+    let rim = robot.max_forward_speed_mps();
+    assert!((robot.max_omnidirectional_speed_mps() - rim / 2f64.sqrt()).abs() < 1e-12);
+    // the paper's 0.4 s control period
+    let derived = derived_displacement_scale(&robot, 0.4);
+    assert!(
+        (robot.params.displacement_scale - derived).abs() < 0.05,
+        "shipped {} against derived {derived:.3}: update robots/mecanum.toml",
+        robot.params.displacement_scale
+    );
+    // at that scale the moth's top walking speed is the robot's speed in every direction
+    let body =
+        crate::controller::MOTH_TOP_SPEED_MPS * derived * crate::controller::MOTH_WINDOW_S / 0.4;
+    assert!((body - robot.max_omnidirectional_speed_mps()).abs() < 1e-12);
+}

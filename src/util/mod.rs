@@ -1,5 +1,5 @@
-//! Small shared helpers: content hashes of input files, seed derivation, atomic writes, the
-//! output-directory probe and CSV text.
+//! Small shared helpers: content hashes of input files, atomic writes, the output-directory
+//! probe and CSV text. Seeds are derived in [`crate::seeds`].
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -95,19 +95,6 @@ pub const EXCERPT_CHARS: usize = 60;
 pub fn sha256_hex(bytes: &[u8]) -> String {
     let digest = Sha256::digest(bytes);
     digest.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// SplitMix64's finaliser: a bijective mix of 64 bits.
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// A seed derived from (master, index, purpose) alone, never from a shared sequence, so any
-/// split of trials across threads, shards or machines gives the same seeds.
-pub fn derive_seed(master: u64, index: u64, purpose: u64) -> u64 {
-    mix64(mix64(mix64(master ^ 0x9e37_79b9_7f4a_7c15).wrapping_add(index)).wrapping_add(purpose))
 }
 
 /// What kind of file system object `file_type` is, for messages: `a directory`, `a FIFO`, ...
@@ -405,14 +392,5 @@ mod tests {
         csv.row([format!("{:.4}", 0.5), "plain".to_string()]);
         csv.row(["1e-7".to_string(), "a,b".to_string()]);
         assert_eq!(csv.into_string(), "x_m,label\n0.5000,plain\n1e-7,\"a,b\"\n");
-    }
-
-    #[test]
-    fn derived_seeds_differ_by_index_and_purpose() {
-        let a = derive_seed(1, 0, 0);
-        assert_ne!(a, derive_seed(1, 1, 0));
-        assert_ne!(a, derive_seed(1, 0, 1));
-        assert_ne!(a, derive_seed(2, 0, 0));
-        assert_eq!(a, derive_seed(1, 0, 0));
     }
 }

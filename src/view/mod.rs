@@ -267,7 +267,7 @@ fn recorded_odour(arena: &Arena, odour: &OdourInput) -> Result<SharedOdour, View
                 arena.name
             ))
         })?
-        .with_wall_rows(&arena.field);
+        .with_wall_rows([arena.field.y_min_m, arena.field.y_max_m]);
     let record = ArrayRecord::read_csv(Path::new(&odour.record.path), array.len(), &arena.name)
         .map_err(rebuild)?;
     let positions = array.positions();

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Experiment;
 use crate::experiment::TrialRecord;
-use crate::experiment::stats::{Z_95, mean_sd, quartiles, rate, wilson_interval};
+use crate::stats::{Z_95, mean_sd, quartiles, rate, wilson_interval};
 
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

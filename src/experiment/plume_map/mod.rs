@@ -20,17 +20,22 @@
 //! statistics only after it has.
 use std::path::{Path, PathBuf};
 
+use crate::arena::FieldGrid;
 use crate::arena::{Arena, ArenaError};
-use crate::plume::stats::{StatsOptions, survey, wind_frame_point};
-use crate::plume::{FieldGrid, Plume};
+use crate::plume::Plume;
 use crate::sensor::{Mics5524Params, SensorFileError};
 use crate::util::OutputDirError;
+use stats::{StatsOptions, survey, wind_frame_point};
 
 use super::cost::{Work, simulation_cpu_s};
 use super::limits::{LimitError, check_cost};
 
+mod mean;
 pub mod outputs;
 mod simulate;
+pub mod stats;
+
+pub use mean::{mean_concentration_ppm, mean_plume_under_paths};
 
 /// The longest plume map, s (a day).
 pub const MAX_DURATION_S: f64 = 86_400.0;
@@ -150,7 +155,7 @@ pub struct PlumeMap {
     /// Mean concentration per grid cell at the sample times, ppm.
     pub mean_ppm: Vec<f64>,
     /// Fraction of the samples above the detection level per grid cell (a probe's
-    /// `intermittency`, [`crate::plume::stats`]).
+    /// `intermittency`, [`stats`]).
     pub intermittency: Vec<f64>,
     /// Rising edges detected per grid cell.
     pub edges: Vec<u64>,

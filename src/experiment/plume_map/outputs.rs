@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use crate::arena::Arena;
-use crate::plume::stats::{Detection, Survey};
+use crate::experiment::plume_map::stats::{Detection, Survey};
 use crate::report::svg::{self, ColourScale};
 use crate::sensor::Mics5524Params;
 use crate::util::CsvText;

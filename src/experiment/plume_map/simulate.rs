@@ -2,11 +2,12 @@
 use rand_chacha::ChaCha8Rng;
 
 use crate::arena::Arena;
-use crate::plume::stats::Detection;
-use crate::plume::{FieldGrid, Plume};
+use crate::arena::FieldGrid;
+use crate::experiment::plume_map::stats::Detection;
+use crate::plume::Plume;
+use crate::seeds::environment_streams;
 use crate::sensor::{EdgeDetector, Mics5524, Mics5524Params, SampleClock};
-use crate::sim::streams::environment_streams;
-use crate::sim::{Observer, run_environment};
+use crate::trial::{Observer, run_environment};
 
 use super::{MapProgress, PlumeMapSpec, ProbeSample};
 
@@ -32,11 +33,11 @@ pub(super) struct Raw {
 
 /// Runs the plume of `arena` (environment streams of `spec.seed`: the plume on stream 0, the
 /// sensors' noise on stream 1) for `spec.duration_s` at the arena's plume step, through the
-/// stepping core ([`crate::sim::run_environment`]), with a sensor at every cell of `grid` and
+/// stepping core ([`crate::trial::run_environment`]), with a sensor at every cell of `grid` and
 /// at each probe: at each step the sensors read the concentration now (before the step), sample
 /// when their clock is due, then everything advances by dt. A grid sample counts towards the
 /// intermittency map when `detection` says it is above the sensor's clean-air output, as a
-/// probe's `intermittency` does ([`crate::plume::stats`]).
+/// probe's `intermittency` does ([`stats`]).
 pub(super) fn simulate(
     arena: &Arena,
     params: &Mics5524Params,

@@ -12,7 +12,7 @@
 //! obstacles, and have at least [`MIN_POINT_SAMPLES`] samples spanning at least
 //! [`MIN_POINT_PERIODS`] valve periods ([`SensorLog::usable_points`]).
 //!
-//! Statistics compared at each point ([`super::stats`]): `intermittency`, `puff_fraction`,
+//! Statistics compared at each point ([`crate::experiment::plume_map::stats`]): `intermittency`, `puff_fraction`,
 //! `peak_cv` and `hits_per_s`, with the same detection rule for the log and the simulation. The
 //! clean-air baseline of a series (log or simulated alike) is its 1st percentile, since a real
 //! sensor's clean-air reading differs from the model's; so a point should see clean air at
@@ -29,11 +29,13 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::Plume;
-use super::stats::{Detection, PeriodClock, ProbeRecorder, ProbeStats, Series, series_stats};
 use crate::arena::{Arena, PlumeConfig};
+use crate::experiment::plume_map::stats::{
+    Detection, PeriodClock, ProbeRecorder, ProbeStats, Series, series_stats,
+};
+use crate::plume::Plume;
+use crate::seeds;
 use crate::sensor::Mics5524Params;
-use crate::sim::streams;
 
 /// The fewest samples a point of a log needs.
 pub const MIN_POINT_SAMPLES: usize = 20;
@@ -582,9 +584,9 @@ pub fn simulated_log(
     let settle_s = (arena.crossing_time_s().min(60.0) / period).ceil() * period;
     let settle = (settle_s / dt).round() as u64;
     let steps = (duration_s / dt).round().max(1.0) as u64;
-    let noise = streams::environment_streams(seed).1;
+    let noise = seeds::environment_streams(seed).1;
     let mut rec = ProbeRecorder::new(points, sensor, noise, dt, settle, steps);
-    crate::sim::run_environment(
+    crate::trial::run_environment(
         arena,
         Plume::from_seed(arena, seed),
         settle + steps,
@@ -1078,7 +1080,9 @@ mod tests {
             }
         }
         let a = robot_open();
-        let points = [super::super::stats::wind_frame_point(&a, 0.75, 0.0)];
+        let points = [crate::experiment::plume_map::stats::wind_frame_point(
+            &a, 0.75, 0.0,
+        )];
         let log = simulated_log(&a, 7, &points, 8.0, &Mics5524Params::default());
         let options = FitOptions {
             parameters: vec![FitParameter::MeanderStd],

@@ -1,7 +1,7 @@
 //! The plume fit of `cpt-arena plume fit` (issue 15): a sensor log of a real room
-//! ([`crate::plume::fit::SensorLog`], CSV `t_s,x_m,y_m,volts`) and the arena that describes the
+//! ([`SensorLog`], CSV `t_s,x_m,y_m,volts`) and the arena that describes the
 //! room; the plume's dispersion and meander parameters fitted so that the simulated sensor's
-//! statistics at the log's points match the log's ([`crate::plume::fit`]).
+//! statistics at the log's points match the log's ([`search`]).
 //!
 //! Outputs:
 //! - `--out` (a `.toml` file): a comment header (where the values came from, the units, the
@@ -18,15 +18,19 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::arena::{Arena, ArenaError};
-use crate::plume::fit::{
-    FitError, FitOptions, FitParameter, FitProgress, PlumeFit, PointResidual, SensorLog,
-    check_options, fit_plume_with_progress,
-};
 use crate::sensor::{Mics5524Params, SensorFileError};
 use crate::util::{InputFile, OutputDirError, WriteError};
 
 use super::cost::{Work, simulation_cpu_s};
 use super::limits::{LimitError, check_cost};
+
+mod search;
+
+pub use search::{
+    FitError, FitOptions, FitParameter, FitProgress, LogPoint, LogRow, MIN_POINT_PERIODS,
+    MIN_POINT_SAMPLES, PlumeFit, PointResidual, SensorLog, check_options, fit_plume,
+    fit_plume_with_progress, simulated_log,
+};
 
 /// The most simulated runs an evaluation may average (`--seeds`).
 pub const MAX_SEEDS: u64 = 64;
@@ -362,7 +366,8 @@ fn fitted_toml(plan: &PlumeFitPlan, fit: &PlumeFit) -> String {
         "# Fitted by cpt-arena plume fit from {log} ({points} point(s), {samples} samples) in\n\
          # {arena} (cpt-arena {version}): {seeds} seed(s), {evaluations} of at most {max}\n\
          # evaluations, objective {objective:.6} (the sum over points of the squared differences of\n\
-         # intermittency, puff fraction, hits per valve period and peak CV; see plume::fit).\n\
+         # intermittency, puff fraction, hits per valve period and peak CV; the README's section\n\
+         # \"Fitting the plume to your room\" says how).\n\
          # Units: SI, as each name says (m, s, m/s, m^2/s, rad/s, ppm m^3). Paste the [plume] table\n\
          # into an arena file in place of its own: fitted values say so, the rest are the arena's.\n\
          # The fit in full, with the residuals: {json}.\n",

@@ -1,39 +1,30 @@
-//! A grid of cell centres over an arena's field (for mean maps).
-use super::Plume;
-use crate::arena::{Arena, Field};
-use crate::sim::{Observer, streams};
+//! The mean plume of an arena on a grid over its field, the map drawn under trajectories: the
+//! plume alone through the stepping core, its concentration summed on the grid.
+use crate::arena::{Arena, FieldGrid};
+use crate::plume::Plume;
+use crate::seeds;
+use crate::trial::Observer;
 
-/// Cell centres over the field, row-major from the bottom row.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldGrid {
-    /// Number of columns (cells along x), at least 1.
-    pub nx: usize,
-    /// Number of rows (cells along y), at least 1.
-    pub ny: usize,
-    /// The `nx * ny` cell centres (x, y) in the arena's world frame, m: column `i` of row `j`
-    /// is `points[j * nx + i]`.
-    pub points: Vec<(f64, f64)>,
-}
+/// Cells along the field's longer side of the mean plume drawn under a trial's path.
+pub const UNDER_PATHS_CELLS: usize = 36;
+/// Simulated time the mean plume under a trial's path is averaged over, s.
+pub const UNDER_PATHS_S: f64 = 40.0;
+/// Time between the samples of the mean plume under a trial's path, s.
+pub const UNDER_PATHS_SAMPLE_S: f64 = 0.1;
 
-impl FieldGrid {
-    /// About `cells_long_side` square cells along the field's longer side.
-    pub fn new(field: &Field, cells_long_side: usize) -> FieldGrid {
-        let longer = field.width_m().max(field.height_m());
-        let cell_m = longer / cells_long_side.max(1) as f64;
-        let nx = ((field.width_m() / cell_m).round() as usize).max(1);
-        let ny = ((field.height_m() / cell_m).round() as usize).max(1);
-        let (cx, cy) = (field.width_m() / nx as f64, field.height_m() / ny as f64);
-        let mut points = Vec::with_capacity(nx * ny);
-        for j in 0..ny {
-            for i in 0..nx {
-                points.push((
-                    field.x_min_m + (i as f64 + 0.5) * cx,
-                    field.y_min_m + (j as f64 + 0.5) * cy,
-                ));
-            }
-        }
-        FieldGrid { nx, ny, points }
-    }
+/// The mean plume drawn under a trial's path: environment seed `environment_seed`'s plume on its
+/// own over [`UNDER_PATHS_S`], at [`UNDER_PATHS_CELLS`] cells along the field's longer side.
+/// Returns the grid and its mean concentration per cell, ppm.
+pub fn mean_plume_under_paths(arena: &Arena, environment_seed: u64) -> (FieldGrid, Vec<f64>) {
+    let grid = FieldGrid::new(&arena.field, UNDER_PATHS_CELLS);
+    let mean = mean_concentration_ppm(
+        arena,
+        environment_seed,
+        &grid,
+        UNDER_PATHS_S,
+        UNDER_PATHS_SAMPLE_S,
+    );
+    (grid, mean)
 }
 
 /// Time-averaged concentration (ppm) on a grid over `duration_s`, sampled every `sample_s`,
@@ -59,8 +50,8 @@ pub fn mean_concentration_ppm(
         sum: vec![0.0; grid.points.len()],
         now: vec![0.0; grid.points.len()],
     };
-    let plume = Plume::new(arena, streams::environment_streams(seed).0);
-    crate::sim::run_environment(arena, plume, settle + steps, &mut [&mut mean]);
+    let plume = Plume::new(arena, seeds::environment_streams(seed).0);
+    crate::trial::run_environment(arena, plume, settle + steps, &mut [&mut mean]);
     let n = mean.samples.max(1) as f64;
     mean.sum.iter().map(|s| s / n).collect()
 }

@@ -1,9 +1,9 @@
 //! The stepping core: one loop that runs any body through the same clocks, seed streams,
 //! sensor, plume, controller ticks, non-finite checks and outcome rules (paper 5-6; MODELS.md
 //! sections 1 and 10). Every run of the crate goes through it: a robot trial
-//! ([`crate::trial::run_trial`]), a moth-scale point agent ([`crate::trial::run_point_trial`]),
-//! the synthetic moth of the training pipeline ([`crate::dataset::run_trial`]) and runs of the
-//! plume alone (plume maps, mean plumes: [`run_environment`]).
+//! ([`super::run_trial`]), a moth-scale point agent ([`super::run_point_trial`]), a behaviour of
+//! its own (the training pipeline's synthetic moth) and runs of the plume alone (plume maps,
+//! mean plumes: [`run_environment`]).
 //!
 //! One physics step `k` (time `t = k dt`), in data-flow order:
 //! 1. **sense** (every plume step): the driver reads the plume at `t` (a [`Controller`]'s MiCS5524
@@ -21,7 +21,7 @@
 //!
 //! A non-finite value ends the run as [`Outcome::NumericalError`] naming the module where it
 //! appeared. What leaves a run (trajectory rows, recordings, maps, progress) leaves through
-//! [`Observer`]s; seeds become streams in [`streams`] only.
+//! [`Observer`]s; seeds become streams in [`crate::seeds`] only.
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -31,10 +31,7 @@ use crate::motion::{BodyVelocity, Pose2};
 use crate::plume::Plume;
 use crate::sensor::Mics5524;
 
-mod body;
-pub mod streams;
-
-pub use body::{Body, PointAgent, PointBody};
+use super::body::Body;
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -227,7 +224,7 @@ pub enum Odour<'a> {
     Live {
         /// The body's sensor.
         sensor: Mics5524,
-        /// The sensor's ADC noise stream ([`streams::environment_streams`]).
+        /// The sensor's ADC noise stream ([`crate::seeds::environment_streams`]).
         noise: ChaCha8Rng,
     },
     /// A field of voltages read at each sample; the run then needs no plume.
@@ -244,7 +241,7 @@ pub enum Driver<'a> {
         controller: &'a mut dyn Controller,
         /// What it is told at reset.
         setup: ControllerSetup,
-        /// Its random stream ([`streams::controller_stream`]).
+        /// Its random stream ([`crate::seeds::controller_stream`]).
         rng: ChaCha8Rng,
         /// What it senses.
         odour: Odour<'a>,

@@ -1,7 +1,7 @@
 //! Plume statistics (issue 15; MODELS.md section 4b): what a MiCS5524 at a fixed point sees of
 //! the plume, and how wide the plume is, instantaneously and on average, at given distances
 //! downwind. These back the `plume` command's `probes.csv` and its width table, and the fit of a
-//! plume to a real sensor log ([`super::fit`]).
+//! plume to a real sensor log ([`crate::experiment::plume_fit`]).
 //!
 //! Per probe ([`ProbeStats`], from the samples of one sensor, [`series_stats`]):
 //! - `intermittency`: the fraction of samples at least [`Detection::rise_v`] above the baseline
@@ -30,19 +30,19 @@
 //! standard deviation of the lateral profile throughout.
 //!
 //! Every function here is a pure function of (arena, seed, points, duration, options): the
-//! plume alone through the stepping core ([`crate::sim::run_environment`]) with these
+//! plume alone through the stepping core ([`crate::trial::run_environment`]) with these
 //! observers, the plume from the plume stream of the seed and the sensors' noise from its
-//! sensor-noise stream ([`crate::sim::streams`]), in probe order. The plume first runs for
+//! sensor-noise stream ([`crate::seeds`]), in probe order. The plume first runs for
 //! [`StatsOptions::settle_s`] (by default the field's crossing time, at most 60 s) so that it
 //! fills the field; then the statistics are taken over `duration_s`.
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::Plume;
 use crate::arena::Arena;
-use crate::controller::PMothParams;
+use crate::plume::Plume;
+use crate::seeds;
 use crate::sensor::{EdgeDetector, Mics5524, Mics5524Params};
-use crate::sim::{Observer, streams};
+use crate::trial::Observer;
 
 /// Spacing of the points of a width transect, m (or 1/100 of the field's cross-wind size when
 /// that is smaller) [ours: 5 mm, an eighth of a filament's radius 1.5 m downwind].
@@ -59,11 +59,12 @@ pub struct Detection {
 }
 
 impl Detection {
-    /// P-Moth's hit rule ([`PMothParams::hit_rise_v`], [`PMothParams::hit_window_s`]).
-    pub fn pmoth(params: &PMothParams) -> Detection {
+    /// The rule that counts a rise of `rise_v` over the minimum of the last `hit_window_s` as
+    /// a hit, and a sample `rise_v` over the baseline as "above".
+    pub fn new(rise_v: f64, hit_window_s: f64) -> Detection {
         Detection {
-            rise_v: params.hit_rise_v,
-            hit_window_s: params.hit_window_s,
+            rise_v,
+            hit_window_s,
         }
     }
 }
@@ -78,9 +79,10 @@ impl Detection {
 }
 
 impl Default for Detection {
-    /// The default P-Moth's: 0.03 V over 0.5 s.
+    /// 0.03 V over 0.5 s, the shipped P-Moth's hit rule (`hit_rise_v`, `hit_window_s`), so that
+    /// the plume's statistics count hits as the shipped robot's P-Moth does.
     fn default() -> Self {
-        Detection::pmoth(&PMothParams::default())
+        Detection::new(0.03, 0.5)
     }
 }
 
@@ -320,11 +322,11 @@ pub fn survey(
     let dt = arena.steps.plume_s;
     let settle = (options.settle_for(arena) / dt).round() as u64;
     let steps = (duration_s / dt).round().max(1.0) as u64;
-    let noise = streams::environment_streams(seed).1;
+    let noise = seeds::environment_streams(seed).1;
     let mut recorder = ProbeRecorder::new(probes, &options.sensor, noise, dt, settle, steps);
     let mut widths = WidthRecorder::new(arena, distances_m, options.width_sample_s, dt, settle);
     let plume = Plume::from_seed(arena, seed);
-    crate::sim::run_environment(
+    crate::trial::run_environment(
         arena,
         plume,
         settle + steps,

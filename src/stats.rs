@@ -1,7 +1,8 @@
-//! Statistics of success rates (MODELS.md section 10): the Wilson score interval, Fisher's exact
-//! test for two independent batches and McNemar's exact test for two batches on the same seeds,
-//! each one-sided ("is the candidate worse than the base?"). Exact sums over log-factorials;
-//! reference values from SciPy are committed under `tests/fixtures/stats/`.
+//! Statistics of success rates (MODELS.md section 10), plain functions of counts and samples
+//! that the training pipeline and the experiments share: the Wilson score interval, Fisher's
+//! exact test for two independent batches and McNemar's exact test for two batches on the same
+//! seeds, each one-sided ("is the candidate worse than the base?"), and Student's t. Exact sums
+//! over log-factorials; reference values from SciPy are committed under `tests/fixtures/stats/`.
 
 /// Two-sided 95 % normal quantile, Phi^-1(0.975).
 pub const Z_95: f64 = 1.959_963_984_540_054;
