@@ -85,12 +85,15 @@ fn main() {
     if sizes.is_empty() {
         sizes = vec![200, 1000];
     }
-    let builtin = Setup::custom(&arena, &robot, "upwind", None, || {
-        Box::new(Upwind {
-            velocity: BodyVelocity::default(),
+    let builtin = Setup::builder(&arena)
+        .robot(&robot)
+        .custom("upwind", || {
+            Box::new(Upwind {
+                velocity: BodyVelocity::default(),
+            })
         })
-    })
-    .unwrap();
+        .build()
+        .unwrap();
     // The interpreter itself, not a launcher in front of it: pyenv's `python3` shim is a bash
     // script that runs several programs before Python starts (about 0.1 s per start here, a
     // quarter of a 200-trial batch), which is the launcher's cost, not the protocol's.
@@ -106,13 +109,11 @@ fn main() {
         "{python} {}",
         root.join("examples/external/upwind.py").display()
     );
-    let external = Setup::external(
-        &arena,
-        BodySpec::Robot(&robot),
-        ExternalSpec::new(Program::Exec(program.clone())),
-        None,
-    )
-    .unwrap();
+    let external = Setup::builder(&arena)
+        .body(BodySpec::Robot(&robot))
+        .program(ExternalSpec::new(Program::Exec(program.clone())))
+        .build()
+        .unwrap();
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     println!("robot-open, the built-in on --jobs {cores}, pairs timed in turn");
     println!("program: {program}");

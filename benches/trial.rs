@@ -33,7 +33,12 @@ fn main() {
         ControllerKind::Random,
     ] {
         let model = (kind == ControllerKind::Gp).then_some(model_path.as_path());
-        let setup = Setup::load_with_model(&arena_path, &robot_path, kind, model, None).unwrap();
+        let setup = Setup::builder(&arena_path)
+            .robot(&robot_path)
+            .controller(kind)
+            .model(model)
+            .build()
+            .unwrap();
         let t0 = Instant::now();
         let mut sim = 0.0;
         let mut ok = 0;
@@ -56,14 +61,12 @@ fn main() {
     }
 
     // Where the time goes: each part alone for 300 simulated seconds.
-    let setup = Setup::load_with_model(
-        &arena_path,
-        &robot_path,
-        ControllerKind::Gp,
-        Some(&model_path),
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(&arena_path)
+        .robot(&robot_path)
+        .controller(ControllerKind::Gp)
+        .model(Some(&model_path))
+        .build()
+        .unwrap();
     let arena = &setup.arena;
     let sim_s = 300.0;
     let steps = arena.steps.physics_steps_in(sim_s);

@@ -68,17 +68,24 @@ fn main() -> anyhow::Result<()> {
     let arena = root.join("arenas/robot-open.toml");
     let robot = root.join("robots/mecanum.urdf");
     let out = std::env::temp_dir().join(format!("cpt-custom-{}", std::process::id()));
-    let mine = Setup::custom(&arena, &robot, "surge-sweep", None, || {
-        Box::new(SurgeSweep {
-            setup: None,
-            detector: EdgeDetector::new(0.03, 5),
-            surge_left_s: 0.0,
-            leg_s: 0.0,
-            side: 1.0,
+    let mine = Setup::builder(&arena)
+        .robot(&robot)
+        .custom("surge-sweep", || {
+            Box::new(SurgeSweep {
+                setup: None,
+                detector: EdgeDetector::new(0.03, 5),
+                surge_left_s: 0.0,
+                leg_s: 0.0,
+                side: 1.0,
+            })
         })
-    })?;
+        .build()?;
     let model = root.join("robots/moth-gp.json");
-    let gp = Setup::load_with_model(&arena, &robot, ControllerKind::Gp, Some(&model), None)?;
+    let gp = Setup::builder(&arena)
+        .robot(&robot)
+        .controller(ControllerKind::Gp)
+        .model(Some(&model))
+        .build()?;
     let options = BatchOptions {
         jobs: 2,
         resume: false,

@@ -17,7 +17,11 @@ fn main() -> anyhow::Result<()> {
     let mut outcomes = Vec::new();
     for (kind, paper) in [(ControllerKind::Gp, 12), (ControllerKind::Pmoth, 8)] {
         let model = (kind == ControllerKind::Gp).then_some(model.as_path());
-        let setup = Setup::load_with_model(&arena, &robot, kind, model, None)?;
+        let setup = Setup::builder(&arena)
+            .robot(&robot)
+            .controller(kind)
+            .model(model)
+            .build()?;
         let wins: Vec<bool> = (0..trials)
             .map(|i| setup.run(master_seed, i, false).map(|r| r.is_success()))
             .collect::<Result<_, _>>()?;

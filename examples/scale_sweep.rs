@@ -17,13 +17,12 @@ fn main() -> anyhow::Result<()> {
     let trials = 16;
     let mut best = (0.0, -1.0);
     for scale in [5.0, 10.0, 20.0, 40.0] {
-        let setup = Setup::load_with_model(
-            &arena,
-            &robot,
-            ControllerKind::Gp,
-            Some(&model),
-            Some(scale),
-        )?;
+        let setup = Setup::builder(&arena)
+            .robot(&robot)
+            .controller(ControllerKind::Gp)
+            .model(Some(&model))
+            .scale(Some(scale))
+            .build()?;
         // Trials are independent: run them on all cores (the seeds make the order irrelevant).
         let k = (0..trials)
             .into_par_iter()

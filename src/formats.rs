@@ -314,12 +314,10 @@
 //!
 //! ```
 //! let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-//! let setup = cpt_arena::experiment::Setup::load(
-//!     &root.join("arenas/robot-open.toml"),
-//!     &root.join("robots/mecanum.urdf"),
-//!     cpt_arena::experiment::ControllerKind::Pmoth,
-//!     None,
-//! )?;
+//! let setup = cpt_arena::experiment::Setup::builder(&root.join("arenas/robot-open.toml"))
+//!     .robot(&root.join("robots/mecanum.urdf"))
+//!     .controller(cpt_arena::experiment::ControllerKind::Pmoth)
+//!     .build()?;
 //! let (_, replay) = cpt_arena::experiment::replay::record_trial(&setup, 1, 0)?;
 //! let json: serde_json::Value =
 //!     serde_json::from_str(&cpt_arena::experiment::replay::replay_json(&replay))?;

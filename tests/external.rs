@@ -407,13 +407,11 @@ fn a_program_reached_over_tcp_drives_the_robot() {
     });
     let mut spec = ExternalSpec::new(Program::Connect(addr.to_string()));
     spec.reply_timeout_s = 10.0;
-    let setup = Setup::external(
-        &root().join("arenas/robot-open.toml"),
-        BodySpec::Robot(&root().join("robots/mecanum.urdf")),
-        spec,
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+        .body(BodySpec::Robot(&root().join("robots/mecanum.urdf")))
+        .program(spec)
+        .build()
+        .unwrap();
     let run = setup.run(0, 0, false).unwrap();
     assert_eq!(run.result.outcome, Outcome::Success, "{:?}", run.result);
     drop(setup);
@@ -513,21 +511,23 @@ fn the_gp_client_succeeds_as_often_as_the_built_in_gp() {
         .unwrap();
         (s.successes, s.n)
     };
-    let builtin = Setup::load_with_model(
-        &arena,
-        &robot,
-        cpt_arena::experiment::ControllerKind::Gp,
-        Some(&root().join("robots/moth-gp.json")),
-        None,
-    )
-    .unwrap();
+    let builtin = Setup::builder(&arena)
+        .robot(&robot)
+        .controller(cpt_arena::experiment::ControllerKind::Gp)
+        .model(Some(&root().join("robots/moth-gp.json")))
+        .build()
+        .unwrap();
     let mut spec = ExternalSpec::new(Program::Exec(format!(
         "python3 {} --model {}",
         root().join("examples/external/gp_client.py").display(),
         root().join("robots/moth-gp.json").display()
     )));
     spec.start_timeout_s = 300.0;
-    let external = Setup::external(&arena, BodySpec::Robot(&robot), spec, None).unwrap();
+    let external = Setup::builder(&arena)
+        .body(BodySpec::Robot(&robot))
+        .program(spec)
+        .build()
+        .unwrap();
     let (kb, nb) = count(&builtin);
     let (ke, ne) = count(&external);
     assert_eq!((nb, ne), (trials, trials));

@@ -77,14 +77,12 @@ fn check(name: &str, mass_kg: f64, wheel_radius_m: f64) {
     );
 
     // One GP trial in robot-open ends with an outcome.
-    let setup = Setup::load_with_model(
-        &root().join("arenas/robot-open.toml"),
-        &urdf(name),
-        ControllerKind::Gp,
-        Some(&root().join("robots/moth-gp.json")),
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+        .robot(&urdf(name))
+        .controller(ControllerKind::Gp)
+        .model(Some(&root().join("robots/moth-gp.json")))
+        .build()
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     let run = setup.run(1, 0, false).unwrap();
     let r = &run.result;
     eprintln!("{name}: {:?} after {:.1} s", r.outcome, r.end_time_s);

@@ -74,14 +74,12 @@ fn synthetic_moths_succeed_like_the_papers_and_their_odour_is_learnt() {
 }
 
 fn gp_successes(arena: &Path, trials: u64) -> u64 {
-    let setup = Setup::load_with_model(
-        arena,
-        &root().join("robots/mecanum.urdf"),
-        ControllerKind::Gp,
-        Some(&root().join("robots/moth-gp.json")),
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(arena)
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Gp)
+        .model(Some(&root().join("robots/moth-gp.json")))
+        .build()
+        .unwrap();
     (0..trials)
         .filter(|&i| setup.run(1, i, false).unwrap().is_success())
         .count() as u64

@@ -51,12 +51,9 @@ impl Controller for Faulty {
 
 fn setup(only_some: bool, velocity: BodyVelocity) -> Setup {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    Setup::custom(
-        &root.join("arenas/robot-open.toml"),
-        &root.join("robots/mecanum.toml"),
-        "faulty",
-        None,
-        move || {
+    Setup::builder(&root.join("arenas/robot-open.toml"))
+        .robot(&root.join("robots/mecanum.toml"))
+        .custom("faulty", move || {
             Box::new(Faulty {
                 tick: 0,
                 bad_tick: 3,
@@ -64,9 +61,9 @@ fn setup(only_some: bool, velocity: BodyVelocity) -> Setup {
                 only_some,
                 velocity,
             })
-        },
-    )
-    .unwrap()
+        })
+        .build()
+        .unwrap()
 }
 
 fn batch(setup: &Setup, trials: u64, dir: &Path) -> Summary {

@@ -45,14 +45,12 @@ fn each_controller_keeps_its_exact_success_count() {
     let model = root().join("robots/moth-gp.json");
     let mut got = Vec::new();
     for (kind, _) in PINNED {
-        let setup = Setup::load_with_model(
-            &root().join("arenas/robot-open.toml"),
-            &root().join("robots/mecanum.urdf"),
-            kind,
-            (kind == ControllerKind::Gp).then_some(model.as_path()),
-            None,
-        )
-        .unwrap();
+        let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+            .robot(&root().join("robots/mecanum.urdf"))
+            .controller(kind)
+            .model((kind == ControllerKind::Gp).then_some(model.as_path()))
+            .build()
+            .unwrap();
         let successes = (0..TRIALS)
             .filter(|&i| setup.run(SEED, i, false).unwrap().is_success())
             .count();

@@ -18,14 +18,12 @@ fn root() -> PathBuf {
 
 fn digest_of(arena: &str, kind: ControllerKind) -> (String, String) {
     let model = root().join("robots/moth-gp.json");
-    let setup = Setup::load_with_model(
-        &root().join(format!("arenas/{arena}.toml")),
-        &root().join("robots/mecanum.urdf"),
-        kind,
-        (kind == ControllerKind::Gp).then_some(model.as_path()),
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(&root().join(format!("arenas/{arena}.toml")))
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(kind)
+        .model((kind == ControllerKind::Gp).then_some(model.as_path()))
+        .build()
+        .unwrap();
     let rec = setup.run(2026, 0, true).unwrap();
     let mut text = String::new();
     for r in &rec.result.trajectory {
@@ -74,13 +72,11 @@ fn every_shipped_robot_arena_and_controller_is_pinned() {
 #[test]
 fn the_robot_does_not_fit_the_wind_tunnel() {
     for arena in ["tunnel-open", "tunnel-obstacle"] {
-        let setup = Setup::load(
-            &root().join(format!("arenas/{arena}.toml")),
-            Path::new(&root().join("robots/mecanum.urdf")),
-            ControllerKind::Pmoth,
-            None,
-        )
-        .unwrap();
+        let setup = Setup::builder(&root().join(format!("arenas/{arena}.toml")))
+            .robot(Path::new(&root().join("robots/mecanum.urdf")))
+            .controller(ControllerKind::Pmoth)
+            .build()
+            .unwrap();
         let err = setup.run(0, 0, false).unwrap_err().to_string();
         assert!(err.contains("wall"), "{arena}: {err}");
     }

@@ -38,13 +38,11 @@ fn synthetic_model(d: usize, dir: &Path) -> PathBuf {
 }
 
 fn gp_setup(arena: &Path, model: &Path) -> Result<Setup, SetupError> {
-    Setup::load_with_model(
-        arena,
-        &root().join("robots/mecanum.urdf"),
-        ControllerKind::Gp,
-        Some(model),
-        None,
-    )
+    Setup::builder(arena)
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Gp)
+        .model(Some(model))
+        .build()
 }
 
 #[test]

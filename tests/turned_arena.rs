@@ -31,14 +31,12 @@ const MASTER: u64 = 19;
 /// Per trial: success, and the final distance to the source (m).
 fn outcomes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<(bool, f64)> {
     let model = root().join("robots/moth-gp.json");
-    let setup = Setup::load_with_model(
-        arena,
-        &root().join("robots/mecanum.urdf"),
-        kind,
-        (kind == ControllerKind::Gp).then_some(model.as_path()),
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(arena)
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(kind)
+        .model((kind == ControllerKind::Gp).then_some(model.as_path()))
+        .build()
+        .unwrap();
     (0..n)
         .into_par_iter()
         .map(|i| {
@@ -151,14 +149,12 @@ fn the_shipped_turned_arena_runs_every_controller_and_its_replay_carries_the_out
         ControllerKind::Random,
     ] {
         let model = root().join("robots/moth-gp.json");
-        let setup = Setup::load_with_model(
-            &path,
-            &root().join("robots/mecanum.urdf"),
-            kind,
-            (kind == ControllerKind::Gp).then_some(model.as_path()),
-            None,
-        )
-        .unwrap();
+        let setup = Setup::builder(&path)
+            .robot(&root().join("robots/mecanum.urdf"))
+            .controller(kind)
+            .model((kind == ControllerKind::Gp).then_some(model.as_path()))
+            .build()
+            .unwrap();
         let r = setup.run(3, 0, false).unwrap().result;
         assert!(
             r.end_time_s > 0.0 && r.path_length_m > 0.0,

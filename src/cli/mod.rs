@@ -76,13 +76,12 @@ fn load_setup(
     agent: AgentKind,
     scale: Option<f64>,
 ) -> Result<Setup, SetupError> {
-    Setup::for_controller(
-        arena,
-        body(agent, files),
-        controller,
-        files.model.as_deref(),
-        scale,
-    )
+    Setup::builder(arena)
+        .body(body(agent, files))
+        .controller_spec(controller)
+        .model(files.model.as_deref())
+        .scale(scale)
+        .build()
 }
 
 /// The external program `flags` name (`--exec` or `--connect`), or None when they name none;

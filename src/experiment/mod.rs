@@ -34,6 +34,7 @@ pub mod cost;
 pub mod limits;
 pub mod plume_fit;
 pub mod plume_map;
+pub mod rebuild;
 mod record;
 pub mod rehearse;
 pub mod replay;
@@ -91,9 +92,6 @@ pub enum SetupError {
         /// The model file that would be ignored.
         path: PathBuf,
     },
-    /// The GP controller was asked for without a model file.
-    #[error("the gp controller needs a model (--model FILE)")]
-    ModelMissing,
     /// The external controller's program or flags are unusable.
     #[error("external controller: {0}")]
     External(String),
@@ -262,10 +260,10 @@ pub type ControllerFactory = Arc<dyn Fn() -> Box<dyn Controller> + Send + Sync>;
 pub enum ControllerChoice {
     /// A built-in controller; the gp controller's model is [`Setup::model`].
     Builtin(ControllerKind),
-    /// A user's controller (see [`Setup::custom`]): the factory makes a fresh one per trial;
+    /// A user's controller (see [`SetupBuilder::custom`]): the factory makes a fresh one per trial;
     /// its name is [`Inputs::controller`].
     Custom(ControllerFactory),
-    /// An external program (see [`Setup::external`]).
+    /// An external program (see [`SetupBuilder::program`]).
     External {
         /// How to run it.
         spec: Arc<ExternalSpec>,
@@ -294,7 +292,7 @@ pub const EXTERNAL: &str = "external";
 pub enum ControllerSpec {
     /// A built-in controller.
     Builtin(ControllerKind),
-    /// An external program ([`Setup::external`]).
+    /// An external program ([`SetupBuilder::program`]).
     External(ExternalSpec),
 }
 
@@ -367,191 +365,6 @@ fn check_model_inputs(
 }
 
 impl Setup {
-    /// Loads the files and fixes the scale (the robot file's unless `scale` overrides it).
-    pub fn load(
-        arena_path: &Path,
-        robot_path: &Path,
-        controller: ControllerKind,
-        scale: Option<f64>,
-    ) -> Result<Setup, SetupError> {
-        Self::load_with_model(arena_path, robot_path, controller, None, scale)
-    }
-
-    /// As [`Setup::load`], with the GP model file for the GP controller.
-    pub fn load_with_model(
-        arena_path: &Path,
-        robot_path: &Path,
-        controller: ControllerKind,
-        model_path: Option<&Path>,
-        scale: Option<f64>,
-    ) -> Result<Setup, SetupError> {
-        let robot = BodySpec::Robot(robot_path);
-        Self::build(arena_path, robot, controller, model_path, scale)
-    }
-
-    /// A setup of a built-in controller on any body: the robot, or the moth-scale point agent
-    /// (which may run in any arena, the narrow wind tunnel included).
-    pub fn build(
-        arena_path: &Path,
-        body: BodySpec<'_>,
-        controller: ControllerKind,
-        model_path: Option<&Path>,
-        scale: Option<f64>,
-    ) -> Result<Setup, SetupError> {
-        Self::build_sharing(arena_path, body, controller, model_path, scale, None)
-    }
-
-    /// As [`Setup::build`], taking the GP model from `loaded` (a setup built from the same
-    /// model file) instead of loading and preparing it again; it is still checked against
-    /// this arena's clocks. The tunnel's two environments share one model this way.
-    pub(crate) fn build_sharing(
-        arena_path: &Path,
-        body: BodySpec<'_>,
-        controller: ControllerKind,
-        model_path: Option<&Path>,
-        scale: Option<f64>,
-        loaded: Option<&Setup>,
-    ) -> Result<Setup, SetupError> {
-        if let (Some(m), false) = (model_path, controller.uses_model()) {
-            return Err(SetupError::ModelNotUsed {
-                controller: controller.as_str(),
-                path: m.to_path_buf(),
-            });
-        }
-        let arena = Arena::load(arena_path)?;
-        let model = match (controller.uses_model(), model_path) {
-            (true, None) => return Err(SetupError::ModelMissing),
-            (true, Some(path)) => {
-                let shared = loaded.and_then(|s| {
-                    let file = s.inputs.model.as_ref()?;
-                    let model = s.model.clone()?;
-                    (Path::new(&file.path) == path).then(|| (model, file.clone()))
-                });
-                let (model, file) = match shared {
-                    Some((model, file)) => {
-                        check_model_inputs(&model, path, &arena, &body)?;
-                        (model, file)
-                    }
-                    _ => {
-                        let mut model = GpModel::load(path)?;
-                        check_model_inputs(&model, path, &arena, &body)?;
-                        // The fast variance path (exact within 1e-3), prepared once for all
-                        // trials.
-                        model.prepare_fast_variance(1e-3, faer::Par::rayon(0))?;
-                        (Arc::new(model), hash(path)?)
-                    }
-                };
-                Some((model, file))
-            }
-            (false, _) => None,
-        };
-        let files = Files {
-            arena,
-            arena_path,
-            body,
-            scale,
-        };
-        files.finish(
-            ControllerChoice::Builtin(controller),
-            controller.as_str(),
-            model,
-        )
-    }
-
-    /// An experiment with your own controller: `factory` makes a fresh one per trial; `name`
-    /// identifies it in every output (and so in `compare`). Batches, sweeps, comparisons and
-    /// seeds work exactly as for the built-in controllers.
-    pub fn custom(
-        arena_path: &Path,
-        robot_path: &Path,
-        name: &str,
-        scale: Option<f64>,
-        factory: impl Fn() -> Box<dyn Controller> + Send + Sync + 'static,
-    ) -> Result<Setup, SetupError> {
-        let robot = BodySpec::Robot(robot_path);
-        Self::custom_on(arena_path, robot, name, scale, factory)
-    }
-
-    /// As [`Setup::custom`], on any body (the point agent too).
-    pub fn custom_on(
-        arena_path: &Path,
-        body: BodySpec<'_>,
-        name: &str,
-        scale: Option<f64>,
-        factory: impl Fn() -> Box<dyn Controller> + Send + Sync + 'static,
-    ) -> Result<Setup, SetupError> {
-        let files = Files {
-            arena: Arena::load(arena_path)?,
-            arena_path,
-            body,
-            scale,
-        };
-        files.finish(ControllerChoice::Custom(Arc::new(factory)), name, None)
-    }
-
-    /// A setup of the controller `controller` names on any body: [`Setup::build`] for a
-    /// built-in one (the gp controller with the shipped [`DEFAULT_MODEL`] unless `model_path`
-    /// is given), [`Setup::external`] for a program (which takes no model file: the program
-    /// loads its own).
-    ///
-    /// # Errors
-    /// As [`Setup::build`] and [`Setup::external`]; [`SetupError::ModelNotUsed`] for a model
-    /// file given with a program.
-    pub fn for_controller(
-        arena_path: &Path,
-        body: BodySpec<'_>,
-        controller: &ControllerSpec,
-        model_path: Option<&Path>,
-        scale: Option<f64>,
-    ) -> Result<Setup, SetupError> {
-        match controller {
-            ControllerSpec::Builtin(kind) => {
-                let model = model_or_default(*kind, model_path);
-                Setup::build(arena_path, body, *kind, model.as_deref(), scale)
-            }
-            ControllerSpec::External(spec) => {
-                if let Some(m) = model_path {
-                    return Err(SetupError::ModelNotUsed {
-                        controller: EXTERNAL,
-                        path: m.to_path_buf(),
-                    });
-                }
-                Setup::external(arena_path, body, spec.clone(), scale)
-            }
-        }
-    }
-
-    /// An experiment whose controller is the external program of `spec` (see
-    /// [`crate::controller::external`]), on any body. Batches, sweeps, comparisons and seeds
-    /// work as for the built-in controllers; with a program that uses only its `seed`, in
-    /// lockstep, a trial is the same for any number of threads.
-    ///
-    /// # Errors
-    /// [`SetupError::External`] for a bad spec (a timeout that is not positive, an unclosed
-    /// quote, an address without a port); the files' errors as [`Setup::build`].
-    pub fn external(
-        arena_path: &Path,
-        body: BodySpec<'_>,
-        spec: ExternalSpec,
-        scale: Option<f64>,
-    ) -> Result<Setup, SetupError> {
-        spec.validate().map_err(SetupError::External)?;
-        let files = Files {
-            arena: Arena::load(arena_path)?,
-            arena_path,
-            body,
-            scale,
-        };
-        let choice = ControllerChoice::External {
-            spec: Arc::new(spec.clone()),
-            labels: Arc::default(),
-            stop: None,
-        };
-        let mut setup = files.finish(choice, EXTERNAL, None)?;
-        setup.inputs.external = Some(spec.input());
-        Ok(setup)
-    }
-
     /// An external program's tick that waits when `stop` is raised fails at once (a batch
     /// raises it on Ctrl-C and does not write that trial). No effect on other controllers.
     pub fn with_interrupt(mut self, stop: Arc<AtomicBool>) -> Setup {
@@ -613,7 +426,7 @@ impl Setup {
     ///
     /// # Panics
     /// When the setup was assembled by hand with the gp controller and no [`Setup::model`]
-    /// (the constructors refuse that with [`SetupError::ModelMissing`]).
+    /// ([`SetupBuilder::build`] always gives the gp controller its model).
     pub fn make_controller(&self) -> Box<dyn Controller> {
         match &self.controller {
             ControllerChoice::Custom(factory) => factory(),
@@ -705,6 +518,232 @@ impl Setup {
             record: TrialRecord::new(index, start_index, seeds, &result, &self.inputs),
             result,
         })
+    }
+}
+
+/// What a [`SetupBuilder`] runs: a built-in controller, a program, or a user's own in Rust.
+enum ControllerRequest {
+    Builtin(ControllerKind),
+    External(ExternalSpec),
+    Custom {
+        name: String,
+        factory: ControllerFactory,
+    },
+}
+
+/// The one way to make a [`Setup`]: name the arena file, then (each optional) the body, the
+/// controller, its model and the displacement scale, then [`SetupBuilder::build`], which loads
+/// and checks every file once. The defaults are the paper's robot experiment: the shipped robot
+/// ([`DEFAULT_ROBOT`]), the gp controller with the shipped model ([`DEFAULT_MODEL`]), and the
+/// robot file's displacement scale (1 for the point agent).
+///
+/// ```no_run
+/// use std::path::Path;
+/// use cpt_arena::experiment::{BodySpec, ControllerKind, Setup};
+///
+/// let setup = Setup::builder(Path::new("arenas/robot-open.toml"))
+///     .body(BodySpec::Robot(Path::new("robots/mecanum.urdf")))
+///     .controller(ControllerKind::Pmoth)
+///     .scale(Some(20.0))
+///     .build()?;
+/// # Ok::<(), cpt_arena::experiment::SetupError>(())
+/// ```
+#[must_use = "a builder does nothing until `build` is called"]
+pub struct SetupBuilder<'a> {
+    arena: &'a Path,
+    body: BodySpec<'a>,
+    controller: ControllerRequest,
+    model: Option<&'a Path>,
+    scale: Option<f64>,
+    sharing: Option<&'a Setup>,
+}
+
+impl Setup {
+    /// A builder of a setup in the arena of `arena_path` ([`SetupBuilder`]).
+    pub fn builder(arena_path: &Path) -> SetupBuilder<'_> {
+        SetupBuilder {
+            arena: arena_path,
+            body: BodySpec::Robot(Path::new(DEFAULT_ROBOT)),
+            controller: ControllerRequest::Builtin(ControllerKind::Gp),
+            model: None,
+            scale: None,
+            sharing: None,
+        }
+    }
+}
+
+impl<'a> SetupBuilder<'a> {
+    /// The body: the robot of a URDF (with its TOML beside it) or TOML, or the moth-scale point
+    /// agent (which may run in any arena, the narrow wind tunnel included).
+    pub fn body(mut self, body: BodySpec<'a>) -> Self {
+        self.body = body;
+        self
+    }
+
+    /// The robot of this URDF (with its TOML beside it) or TOML.
+    pub fn robot(self, path: &'a Path) -> Self {
+        self.body(BodySpec::Robot(path))
+    }
+
+    /// A built-in controller; the gp controller takes [`SetupBuilder::model`], or the shipped
+    /// [`DEFAULT_MODEL`] when none is given.
+    pub fn controller(mut self, kind: ControllerKind) -> Self {
+        self.controller = ControllerRequest::Builtin(kind);
+        self
+    }
+
+    /// The controller a command line names: a built-in one ([`SetupBuilder::controller`]) or
+    /// a program ([`SetupBuilder::program`]).
+    pub fn controller_spec(self, spec: &ControllerSpec) -> Self {
+        match spec {
+            ControllerSpec::Builtin(kind) => self.controller(*kind),
+            ControllerSpec::External(program) => self.program(program.clone()),
+        }
+    }
+
+    /// An external program as the controller (see [`crate::controller::external`]), which takes
+    /// no model file: the program loads its own. Batches, sweeps, comparisons and seeds work as
+    /// for the built-in controllers; with a program that uses only its `seed`, in lockstep, a
+    /// trial is the same for any number of threads.
+    pub fn program(mut self, spec: ExternalSpec) -> Self {
+        self.controller = ControllerRequest::External(spec);
+        self
+    }
+
+    /// Your own controller: `factory` makes a fresh one per trial; `name` identifies it in
+    /// every output (and so in `compare`). Batches, sweeps, comparisons and seeds work exactly
+    /// as for the built-in controllers.
+    pub fn custom(
+        mut self,
+        name: &str,
+        factory: impl Fn() -> Box<dyn Controller> + Send + Sync + 'static,
+    ) -> Self {
+        self.controller = ControllerRequest::Custom {
+            name: name.to_string(),
+            factory: Arc::new(factory),
+        };
+        self
+    }
+
+    /// The gp controller's model file (refused for the other controllers).
+    pub fn model(mut self, path: Option<&'a Path>) -> Self {
+        self.model = path;
+        self
+    }
+
+    /// The displacement scale, overriding the robot file's (1 for the point agent) when given.
+    pub fn scale(mut self, scale: Option<f64>) -> Self {
+        self.scale = scale;
+        self
+    }
+
+    /// Takes the GP model from `loaded` (a setup built from the same model file) instead of
+    /// loading and preparing it again; it is still checked against this arena's clocks. The
+    /// tunnel's two environments share one model this way.
+    pub fn sharing_model_of(mut self, loaded: Option<&'a Setup>) -> Self {
+        self.sharing = loaded;
+        self
+    }
+
+    /// Loads and checks the arena, the body, the model and the scale, and hashes the inputs.
+    ///
+    /// # Errors
+    /// [`SetupError::ModelNotUsed`] for a model file given to a controller that uses none;
+    /// [`SetupError::External`] for a bad program spec (a timeout that is not positive, an
+    /// unclosed quote, an address without a port); an unreadable or invalid arena, robot or
+    /// model; a model whose inputs do not fit the arena's clocks; a bad point agent or scale.
+    pub fn build(self) -> Result<Setup, SetupError> {
+        match self.controller {
+            ControllerRequest::Builtin(kind) => {
+                let model = model_or_default(kind, self.model);
+                if let (Some(m), false) = (&model, kind.uses_model()) {
+                    return Err(SetupError::ModelNotUsed {
+                        controller: kind.as_str(),
+                        path: m.clone(),
+                    });
+                }
+                let arena = Arena::load(self.arena)?;
+                let model = match model {
+                    Some(path) if kind.uses_model() => {
+                        Some(load_model(&path, &arena, &self.body, self.sharing)?)
+                    }
+                    _ => None,
+                };
+                let files = Files {
+                    arena,
+                    arena_path: self.arena,
+                    body: self.body,
+                    scale: self.scale,
+                };
+                files.finish(ControllerChoice::Builtin(kind), kind.as_str(), model)
+            }
+            ControllerRequest::External(spec) => {
+                if let Some(m) = self.model {
+                    return Err(SetupError::ModelNotUsed {
+                        controller: EXTERNAL,
+                        path: m.to_path_buf(),
+                    });
+                }
+                spec.validate().map_err(SetupError::External)?;
+                let files = Files {
+                    arena: Arena::load(self.arena)?,
+                    arena_path: self.arena,
+                    body: self.body,
+                    scale: self.scale,
+                };
+                let choice = ControllerChoice::External {
+                    spec: Arc::new(spec.clone()),
+                    labels: Arc::default(),
+                    stop: None,
+                };
+                let mut setup = files.finish(choice, EXTERNAL, None)?;
+                setup.inputs.external = Some(spec.input());
+                Ok(setup)
+            }
+            ControllerRequest::Custom { name, factory } => {
+                if let Some(m) = self.model {
+                    return Err(SetupError::ModelNotUsed {
+                        controller: "a custom controller",
+                        path: m.to_path_buf(),
+                    });
+                }
+                let files = Files {
+                    arena: Arena::load(self.arena)?,
+                    arena_path: self.arena,
+                    body: self.body,
+                    scale: self.scale,
+                };
+                files.finish(ControllerChoice::Custom(factory), &name, None)
+            }
+        }
+    }
+}
+
+/// The GP model of `path`, checked against this arena's clocks for this body: taken from
+/// `loaded` when that setup holds the same file, else loaded and prepared for fast variance.
+fn load_model(
+    path: &Path,
+    arena: &Arena,
+    body: &BodySpec<'_>,
+    loaded: Option<&Setup>,
+) -> Result<(Arc<GpModel>, InputFile), SetupError> {
+    let shared = loaded.and_then(|s| {
+        let file = s.inputs.model.as_ref()?;
+        let model = s.model.clone()?;
+        (Path::new(&file.path) == path).then(|| (model, file.clone()))
+    });
+    match shared {
+        Some((model, file)) => {
+            check_model_inputs(&model, path, arena, body)?;
+            Ok((model, file))
+        }
+        None => {
+            let mut model = GpModel::load(path)?;
+            check_model_inputs(&model, path, arena, body)?;
+            // The fast variance path (exact within 1e-3), prepared once for all trials.
+            model.prepare_fast_variance(1e-3, faer::Par::rayon(0))?;
+            Ok((Arc::new(model), hash(path)?))
+        }
     }
 }
 

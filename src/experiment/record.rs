@@ -201,13 +201,11 @@ mod tests {
     #[test]
     fn trial_json_has_the_poses_after_the_metrics_and_a_null_error_that_the_row_omits() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let setup = Setup::load(
-            &root.join("arenas/robot-open.toml"),
-            &root.join("robots/mecanum.urdf"),
-            ControllerKind::Pmoth,
-            None,
-        )
-        .unwrap();
+        let setup = Setup::builder(&root.join("arenas/robot-open.toml"))
+            .robot(&root.join("robots/mecanum.urdf"))
+            .controller(ControllerKind::Pmoth)
+            .build()
+            .unwrap();
         let run = setup.run(3, 0, false).unwrap();
         let file = serde_json::to_string(&TrialFile {
             inputs: &setup.inputs,

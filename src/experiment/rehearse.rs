@@ -172,22 +172,23 @@ impl RehearsalPlan {
             } else {
                 None
             };
-            setups.push(Setup::load_with_model(
-                &spec.arena,
-                &spec.robot,
-                kind,
-                model.as_deref(),
-                spec.scale,
-            )?);
+            setups.push(
+                Setup::builder(&spec.arena)
+                    .robot(&spec.robot)
+                    .controller(kind)
+                    .model(model.as_deref())
+                    .scale(spec.scale)
+                    .build()?,
+            );
         }
         if let Some(program) = &spec.external {
-            let body = super::BodySpec::Robot(&spec.robot);
-            setups.push(Setup::external(
-                &spec.arena,
-                body,
-                program.clone(),
-                spec.scale,
-            )?);
+            setups.push(
+                Setup::builder(&spec.arena)
+                    .robot(&spec.robot)
+                    .program(program.clone())
+                    .scale(spec.scale)
+                    .build()?,
+            );
         }
         let rows = spec.trials.saturating_mul(setups.len() as u64);
         let warning = check_work(&setups[0].arena, rows, jobs, &format!("{rows} trials"))?;

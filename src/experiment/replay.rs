@@ -350,14 +350,11 @@ pub(crate) mod tests {
 
     /// A setup in `arena` (relative to the crate) whose robot never moves.
     pub(crate) fn stand_still_setup(arena: &str) -> Setup {
-        Setup::custom(
-            &root().join(arena),
-            &root().join("robots/mecanum.urdf"),
-            "stand-still",
-            None,
-            || Box::new(StandStill),
-        )
-        .unwrap()
+        Setup::builder(&root().join(arena))
+            .robot(&root().join("robots/mecanum.urdf"))
+            .custom("stand-still", || Box::new(StandStill))
+            .build()
+            .unwrap()
     }
 
     #[test]
@@ -387,13 +384,11 @@ pub(crate) mod tests {
 
     #[test]
     fn a_replay_is_the_trial_and_observing_does_not_change_it() {
-        let setup = Setup::load(
-            &root().join("arenas/robot-open.toml"),
-            &root().join("robots/mecanum.urdf"),
-            ControllerKind::Pmoth,
-            None,
-        )
-        .unwrap();
+        let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+            .robot(&root().join("robots/mecanum.urdf"))
+            .controller(ControllerKind::Pmoth)
+            .build()
+            .unwrap();
         let plain = setup.run(3, 2, true).unwrap();
         let (run, replay) = record_trial(&setup, 3, 2).unwrap();
         assert_eq!(run, plain);

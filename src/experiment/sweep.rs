@@ -363,13 +363,12 @@ impl SweepPlan {
                     Some(agent) => BodySpec::Point(agent.clone()),
                     None => BodySpec::Robot(&robot),
                 };
-                let mut setup = Setup::for_controller(
-                    &arena,
-                    body,
-                    &spec.controller,
-                    self.model.as_deref(),
-                    scale,
-                )?;
+                let mut setup = Setup::builder(&arena)
+                    .body(body)
+                    .controller_spec(&spec.controller)
+                    .model(self.model.as_deref())
+                    .scale(scale)
+                    .build()?;
                 if let Some(stop) = &self.interrupt {
                     setup = setup.with_interrupt(stop.clone());
                 }

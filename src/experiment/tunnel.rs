@@ -425,14 +425,12 @@ impl TunnelPlan {
             let mut setups: Vec<Setup> = Vec::new();
             for (c, kind) in CONTROLLERS.into_iter().enumerate() {
                 let model = kind.uses_model().then_some(spec.model.as_path());
-                let mut setup = Setup::build_sharing(
-                    &env.arena,
-                    BodySpec::Point(spec.agent.clone()),
-                    kind,
-                    model,
-                    None,
-                    previous.get(c),
-                )?;
+                let mut setup = Setup::builder(&env.arena)
+                    .body(BodySpec::Point(spec.agent.clone()))
+                    .controller(kind)
+                    .model(model)
+                    .sharing_model_of(previous.get(c))
+                    .build()?;
                 if let Some((field, input)) = &odour {
                     setup = setup.with_odour(field.clone(), input.clone())?;
                 }

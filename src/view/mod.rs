@@ -12,20 +12,14 @@
 //! - a directory of batches (a sweep, a rehearsal, a tunnel): the rates with their intervals, each
 //!   linking to its batch's page, beside the directory's own SVG figures.
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::arena::Arena;
-use crate::dataset::ArrayRecord;
-use crate::dataset::interp::InterpOptions;
 use crate::experiment::batch::{Experiment, Summary, read_batch};
-use crate::experiment::{
-    BodySpec, ControllerKind, Inputs, OdourInput, Setup, SetupError, SharedOdour, TrialRecord,
-};
-use crate::odour::{MeanField, ReplayField};
-use crate::util::{InputFile, WriteError, write_result};
+use crate::experiment::rebuild::{OdourCache, RebuildError, rebuild_setup};
+use crate::experiment::{Inputs, SetupError, TrialRecord};
+use crate::util::{WriteError, write_result};
 
 mod page;
 
@@ -105,6 +99,19 @@ pub enum ViewError {
     Write(#[from] WriteError),
 }
 
+impl From<RebuildError> for ViewError {
+    fn from(e: RebuildError) -> Self {
+        match e {
+            RebuildError::Cannot(why) => ViewError::Rebuild(why),
+            RebuildError::InputChanged { path, now, then } => {
+                ViewError::InputChanged { path, now, then }
+            }
+            RebuildError::Io { path, cause } => ViewError::Io { path, cause },
+            RebuildError::Setup(e) => ViewError::Setup(e),
+        }
+    }
+}
+
 /// Choices of `cpt-arena view`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ViewOptions {
@@ -151,7 +158,7 @@ pub fn write_view(dir: &Path, options: &ViewOptions) -> Result<ViewReport, ViewE
     if dir.join("trial.json").is_file() {
         write_run_view(dir, &out)
     } else if dir.join("experiment.json").is_file() {
-        write_batch_view(dir, &out, options)
+        write_batch_view(dir, &out, options, &mut OdourCache::new())
     } else {
         write_batches_view(dir, &out, options)
     }
@@ -169,136 +176,6 @@ fn bad(path: &Path, problem: impl std::fmt::Display) -> ViewError {
         path: path.to_path_buf(),
         problem: problem.to_string(),
     }
-}
-
-/// Loads the experiment that `inputs` record, from the same files, refusing any that changed.
-///
-/// # Errors
-/// A custom controller (not re-simulated here), a realtime external program, an unloadable
-/// input, an input whose SHA-256 changed.
-pub fn rebuild_setup(inputs: &Inputs) -> Result<Setup, ViewError> {
-    // An external program in lockstep is run again, as the batch ran it.
-    let controller = match (
-        &inputs.external,
-        inputs.controller.parse::<ControllerKind>(),
-    ) {
-        (Some(e), _) if e.pacing == "lockstep" => {
-            let mut spec = crate::controller::external::ExternalSpec::new(e.program.clone());
-            spec.fresh_process = e.fresh_process;
-            crate::experiment::ControllerSpec::External(spec)
-        }
-        (Some(_), _) => {
-            return Err(ViewError::Rebuild(
-                "a realtime run of an external program cannot be run again the same".into(),
-            ));
-        }
-        (None, Ok(kind)) => crate::experiment::ControllerSpec::Builtin(kind),
-        (None, Err(_)) => {
-            return Err(ViewError::Rebuild(format!(
-                "the controller `{}` is not a built-in one",
-                inputs.controller
-            )));
-        }
-    };
-    let odour_record = inputs.odour.as_ref().map(|o| &o.record);
-    for file in [
-        Some(&inputs.arena),
-        inputs.robot_urdf.as_ref(),
-        inputs.robot_toml.as_ref(),
-    ]
-    .into_iter()
-    .chain([inputs.model.as_ref(), odour_record])
-    .flatten()
-    {
-        check_unchanged(file)?;
-    }
-    let scale: f64 = inputs.displacement_scale.parse().map_err(|_| {
-        ViewError::Rebuild(format!(
-            "displacement scale `{}` is not a number",
-            inputs.displacement_scale
-        ))
-    })?;
-    let body = match (&inputs.agent, &inputs.robot_urdf) {
-        (Some(agent), _) => BodySpec::Point(agent.clone()),
-        (None, Some(urdf)) => BodySpec::Robot(Path::new(&urdf.path)),
-        (None, None) => return Err(ViewError::Rebuild("the inputs name no body".into())),
-    };
-    let model = inputs.model.as_ref().map(|m| PathBuf::from(&m.path));
-    let mut setup = Setup::for_controller(
-        Path::new(&inputs.arena.path),
-        body,
-        &controller,
-        model.as_deref(),
-        Some(scale),
-    )?;
-    if let Some(start) = inputs.start_index {
-        setup = setup.with_start(start)?;
-    }
-    if let Some(odour) = &inputs.odour {
-        let field = recorded_odour(&setup.arena, odour)?;
-        setup = setup.with_odour(field, odour.clone())?;
-    }
-    if setup.inputs != *inputs {
-        return Err(ViewError::Rebuild(
-            "the inputs loaded again differ from the recorded ones".into(),
-        ));
-    }
-    Ok(setup)
-}
-
-/// The field a point agent sensed: the tunnel's array record, replayed or as its mean, as
-/// `cpt-arena tunnel` made it (appendix A interpolation with the default options). Fitted once
-/// per record and mode, and shared by the batches of a directory that sense it.
-fn recorded_odour(arena: &Arena, odour: &OdourInput) -> Result<SharedOdour, ViewError> {
-    static FITTED: Mutex<Vec<(String, String, SharedOdour)>> = Mutex::new(Vec::new());
-    let key = (odour.record.sha256.clone(), odour.mode.clone());
-    let cache = FITTED.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((_, _, field)) = cache.iter().find(|(s, m, _)| (s, m) == (&key.0, &key.1)) {
-        return Ok(field.clone());
-    }
-    drop(cache);
-    let rebuild = |e: crate::dataset::DatasetError| ViewError::Rebuild(e.to_string());
-    let array = arena
-        .sensor_array
-        .as_ref()
-        .ok_or_else(|| {
-            ViewError::Rebuild(format!(
-                "{}: a recorded odour, but the arena has no [sensor_array]",
-                arena.name
-            ))
-        })?
-        .with_wall_rows([arena.field.y_min_m, arena.field.y_max_m]);
-    let record = ArrayRecord::read_csv(Path::new(&odour.record.path), array.len(), &arena.name)
-        .map_err(rebuild)?;
-    let positions = array.positions();
-    let opts = InterpOptions::default();
-    let field: SharedOdour = match odour.mode.as_str() {
-        "replay" => Arc::new(ReplayField::fit(&positions, &record, &opts).map_err(rebuild)?),
-        "mean" => Arc::new(MeanField::of(&positions, &record, &opts).map_err(rebuild)?),
-        other => {
-            return Err(ViewError::Rebuild(format!(
-                "odour mode `{other}` is neither replay nor mean"
-            )));
-        }
-    };
-    let mut cache = FITTED.lock().unwrap_or_else(|e| e.into_inner());
-    cache.push((key.0, key.1, field.clone()));
-    Ok(field)
-}
-
-fn check_unchanged(file: &InputFile) -> Result<(), ViewError> {
-    let now = InputFile::hash(Path::new(&file.path)).map_err(|cause| ViewError::Io {
-        path: PathBuf::from(&file.path),
-        cause,
-    })?;
-    if now.sha256 != file.sha256 {
-        return Err(ViewError::InputChanged {
-            path: file.path.clone(),
-            now: now.sha256,
-            then: file.sha256.clone(),
-        });
-    }
-    Ok(())
 }
 
 /// Reads a `replay.json`, refusing other formats and newer versions.
@@ -335,7 +212,7 @@ fn write_run_view(dir: &Path, out: &Path) -> Result<ViewReport, ViewError> {
                 .ok_or_else(|| bad(&path, format!("`{key}` is not a whole number")))
         };
         let (master, index) = (field("master_seed")?, field("index")?);
-        let setup = rebuild_setup(&inputs)?;
+        let setup = rebuild_setup(&inputs, &mut OdourCache::new())?;
         (record_trial(&setup, master, index)?.1, 1)
     };
     write_result(out, page::trial_page(&replay, None).as_bytes())?;
@@ -420,6 +297,7 @@ fn write_batch_view(
     dir: &Path,
     out: &Path,
     options: &ViewOptions,
+    odours: &mut OdourCache,
 ) -> Result<ViewReport, ViewError> {
     let (experiment, rows) = read_batch(dir)?;
     let summary = Summary::of(&rows, &experiment);
@@ -429,7 +307,7 @@ fn write_batch_view(
             notes.push(format!("trial {t} is not in this batch"));
         }
     }
-    let setup = match rebuild_setup(&experiment.inputs) {
+    let setup = match rebuild_setup(&experiment.inputs, odours) {
         Ok(s) => Some(s),
         Err(e) => {
             notes.push(format!("paths not shown: {e}"));
@@ -633,13 +511,15 @@ fn write_batches_view(
     let mut pages = vec![out.to_path_buf()];
     let mut notes = Vec::new();
     let mut resimulated = 0;
+    // The batches of one directory that sense the same recorded odour share its fit.
+    let mut odours = OdourCache::new();
     for b in &found {
         let batch_page = b.join("view.html");
         let sub = ViewOptions {
             out: Some(batch_page.clone()),
             ..options.clone()
         };
-        let report = write_batch_view(b, &batch_page, &sub)?;
+        let report = write_batch_view(b, &batch_page, &sub, &mut odours)?;
         resimulated += report.resimulated;
         pages.extend(report.pages);
         let rel = b.strip_prefix(dir).unwrap_or(b).display().to_string();

@@ -21,13 +21,11 @@ fn a_300_s_robot_trial_page_is_under_2_mb() {
 fn a_replay_of_another_format_or_a_newer_version_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("replay.json");
-    let setup = Setup::load(
-        &root().join("arenas/robot-open.toml"),
-        &root().join("robots/mecanum.urdf"),
-        ControllerKind::Random,
-        None,
-    )
-    .unwrap();
+    let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Random)
+        .build()
+        .unwrap();
     let (_, mut replay) = record_trial(&setup, 1, 0).unwrap();
     replay.version = REPLAY_VERSION + 1;
     std::fs::write(&path, replay_json(&replay)).unwrap();

@@ -615,6 +615,15 @@ impl Observer for WidthRecorder {
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_default_detection_counts_hits_as_the_shipped_pmoth_does() {
+        let p = crate::controller::PMothParams::default();
+        assert_eq!(
+            Detection::default(),
+            Detection::new(p.hit_rise_v, p.hit_window_s)
+        );
+    }
+
     fn arena(name: &str) -> Arena {
         Arena::load(format!("{}/arenas/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
     }
