@@ -1,6 +1,7 @@
 //! A global allocator that counts allocations, for the tests that check a hot path allocates
 //! nothing. Include it with `#[path = "support/counting_alloc.rs"] mod counting_alloc;` in a
-//! test binary of its own (the allocator is global to the binary).
+//! test binary of its own (the allocator is global to the binary), never in the shared one of
+//! `tests/it/`: there it would count the allocations of the tests running beside it.
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 

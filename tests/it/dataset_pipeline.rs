@@ -13,9 +13,7 @@ use cpt_arena::dataset::{
 use cpt_arena::experiment::stats::{RateTable, fisher_exact_two_sided};
 use cpt_arena::gp::{GpModel, io};
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::{bin, run, stderr};
+use crate::support::cli::{bin, run, stderr};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

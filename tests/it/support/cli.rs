@@ -1,6 +1,7 @@
 //! The binary under test, run from the repository's root (so that the shipped relative paths,
-//! `arenas/...` and `robots/...`, resolve), shared by the command-line tests.
-#![allow(dead_code)] // each test file uses its own subset
+//! `arenas/...` and `robots/...`, resolve), shared by the command-line tests
+//! (`crate::support::cli`).
+#![allow(dead_code)] // each module uses its own subset
 
 use std::process::{Command, Output};
 

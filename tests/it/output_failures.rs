@@ -3,9 +3,7 @@
 //! device (/dev/full) is exit 2 with one `error:` line naming standard output.
 use std::process::Stdio;
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::bin;
+use crate::support::cli::bin;
 
 const BASE: &str = "tests/baselines/robot-open-gp";
 

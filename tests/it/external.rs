@@ -14,9 +14,7 @@ use cpt_arena::experiment::{BodySpec, Setup};
 use cpt_arena::gp::{FitOptions, GpModel};
 use cpt_arena::trial::Outcome;
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::{bin, run, stderr};
+use crate::support::cli::{bin, run, stderr};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

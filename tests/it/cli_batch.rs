@@ -3,9 +3,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::{bin, run, stderr};
+use crate::support::cli::{bin, run, stderr};
 
 fn batch(out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![

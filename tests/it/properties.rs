@@ -12,6 +12,7 @@ use cpt_arena::sensor::{Mics5524, Mics5524Params};
 use cpt_arena::trial::{Outcome, TrialOptions, TrialSeeds, run_trial};
 use cpt_arena::world::World;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -21,6 +22,19 @@ fn shipped(name: &str) -> Arena {
 
 fn robot() -> Robot {
     Robot::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/mecanum.toml")).unwrap()
+}
+
+/// `cases` cases, the shrunk failures kept beside this file, in
+/// `properties.proptest-regressions`. (proptest's default, `SourceParallel`, looks for the
+/// nearest folder with a `main.rs`, here `tests/it/`, and would read
+/// `tests/proptest-regressions/properties.txt` instead.)
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
+        ..ProptestConfig::with_cases(cases)
+    }
 }
 
 /// An obstacle between the source and the start of robot-open (x 0.15..1.2 m).
@@ -91,7 +105,7 @@ fn check_no_filament_in_obstacles(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(config(24))]
 
     #[test]
     fn no_filament_centre_is_ever_inside_an_obstacle(
@@ -302,7 +316,7 @@ fn check_trial_metrics(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(config(256))]
 
     #[test]
     #[ignore = "heavier: 256 cases of 20 s of plume"]

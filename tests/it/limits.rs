@@ -4,9 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 use std::time::Instant;
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::{bin, stderr};
+use crate::support::cli::{bin, stderr};
 
 /// The shipped robot arena with some of its top-level and `[steps]` lines replaced, plus `extra`.
 fn arena_variant(dir: &Path, name: &str, replace: &[(&str, &str)], extra: &str) -> PathBuf {

@@ -12,7 +12,7 @@ use cpt_arena::robot::{Robot, RobotParams};
 /// The binary's flags, parsed here exactly as `cpt-arena` parses them (the command line is the
 /// binary's, not the library's). Only `Cli` is used.
 #[allow(dead_code)]
-#[path = "../src/cli/flags.rs"]
+#[path = "../../src/cli/flags.rs"]
 mod flags;
 
 /// The regression inputs of `target`, then its committed seed corpus (`fuzz/corpus/<target>`).

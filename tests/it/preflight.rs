@@ -4,9 +4,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Instant;
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::bin;
+use crate::support::cli::bin;
 
 /// Each trial-running command with `OUT` standing for its output directory. The counts are
 /// large so that starting the work by mistake would be slow and visible.

@@ -1,0 +1,3 @@
+//! Helpers shared by the modules of this test binary. (`tests/support/counting_alloc.rs` is
+//! deliberately not one of them: see `main.rs`.)
+pub mod cli;
