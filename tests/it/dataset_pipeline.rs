@@ -2,7 +2,7 @@
 //! rows, the trained model's behaviour, malformed recordings, determinism and the shipped model.
 //!
 //! Slow checks are `#[ignore]`d; run them with
-//! `cargo test --release --test dataset_pipeline -- --ignored`.
+//! `cargo test --release --test it -- --ignored dataset_pipeline::`.
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -479,7 +479,7 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
 
 /// The whole shipped pipeline: `cpt-arena dataset synth --arena arenas/tunnel-open.toml --out
 /// DIR` gives the committed training set byte for byte, and `cpt-arena train` on it the
-/// shipped model. Run with `cargo test --release --test dataset_pipeline -- --ignored`.
+/// shipped model. Run with `cargo test --release --test it -- --ignored dataset_pipeline::`.
 #[test]
 #[ignore = "the full pipeline: about 10 s in release, minutes in debug"]
 fn full_pipeline_regenerates_the_committed_training_set_and_model() {
@@ -518,7 +518,7 @@ fn full_pipeline_regenerates_the_committed_training_set_and_model() {
 /// 58-92 %): two-sided Fisher's exact test at the 5 % level. The paper's figure is itself an
 /// estimate from 20 trials, so "80 % inside our 200 trials' interval" would be a test of the
 /// wrong thing (it failed at 182/200 = 91 %, which 16/20 does not contradict).
-/// Run with `cargo test --release --test dataset_pipeline -- --ignored`.
+/// Run with `cargo test --release --test it -- --ignored dataset_pipeline::`.
 #[test]
 #[ignore = "200 trials: about 25 s in release"]
 fn synthetic_moths_succeed_near_the_papers_rate() {

@@ -479,7 +479,7 @@ fn rehearse_takes_a_program_as_one_more_contender() {
 /// Over 200 trials in robot-open the external GP client on the shipped model succeeds as
 /// often as the built-in gp controller, within sampling noise (a two-proportion z-test at the
 /// 1 % level). Slow (the client computes in pure Python; about 100 s here): `cargo test
-/// --release --test external -- --ignored`.
+/// --release --test it -- --ignored external::`.
 #[test]
 #[ignore]
 fn the_gp_client_succeeds_as_often_as_the_built_in_gp() {

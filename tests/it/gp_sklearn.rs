@@ -142,7 +142,7 @@ fn optimum_on_300_benchmark_rows_is_at_least_as_good_as_sklearn() {
 }
 
 /// Slow (about 10 s): the optimum at N = 500, 1000, 2000 of the benchmark data against the LML
-/// scikit-learn reached in its timing runs. `cargo test --test gp_sklearn -- --ignored`
+/// scikit-learn reached in its timing runs. `cargo test --test it -- --ignored gp_sklearn::`
 #[test]
 #[ignore]
 fn optimum_on_benchmark_sizes_is_at_least_as_good_as_sklearn() {

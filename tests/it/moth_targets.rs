@@ -1,6 +1,6 @@
 //! Issue 16's statistical targets that the simulator meets, measured as the README reports them
 //! (slow, so ignored by default):
-//! `cargo test --release --test moth_targets -- --ignored --nocapture`.
+//! `cargo test --release --test it -- --ignored --nocapture moth_targets::`.
 //!
 //! 1. Synthetic moths: 200 trials at 65-92 % (the paper's 16/20); on the shipped training set
 //!    the fitted GP's signal fraction is at least 0.15.
@@ -41,7 +41,7 @@ fn blank(name: &str, dir: &Path) -> PathBuf {
 }
 
 #[test]
-#[ignore = "slow: cargo test --release --test moth_targets -- --ignored"]
+#[ignore = "slow: cargo test --release --test it -- --ignored moth_targets::"]
 fn synthetic_moths_succeed_like_the_papers_and_their_odour_is_learnt() {
     let arena_path = root().join("arenas/tunnel-open.toml");
     let arena = Arena::load(&arena_path).unwrap();
@@ -88,7 +88,7 @@ fn gp_successes(arena: &Path, trials: u64) -> u64 {
 }
 
 #[test]
-#[ignore = "slow: cargo test --release --test moth_targets -- --ignored"]
+#[ignore = "slow: cargo test --release --test it -- --ignored moth_targets::"]
 fn the_gp_uses_the_odour_in_the_tunnel_and_on_the_robot() {
     let tmp = tempfile::tempdir().unwrap();
     // the tunnel simulation, environment A with odour and without

@@ -1,6 +1,6 @@
 //! The plume fit (issue 15, `plume fit`): from a sensor log that the simulator itself made
 //! with known parameters, the fit recovers them within 20 %.
-//! Slow version: `cargo test --release --test plume_fit -- --ignored`.
+//! Slow version: `cargo test --release --test it -- --ignored plume_fit::`.
 use cpt_arena::arena::Arena;
 use cpt_arena::plume::fit::{FitOptions, FitParameter, SensorLog, fit_plume, simulated_log};
 use cpt_arena::plume::stats::wind_frame_point;
@@ -69,7 +69,7 @@ fn the_fit_recovers_the_meander_from_a_simulated_log() {
 }
 
 #[test]
-#[ignore = "slow: cargo test --release --test plume_fit -- --ignored"]
+#[ignore = "slow: cargo test --release --test it -- --ignored plume_fit::"]
 fn the_fit_recovers_meander_and_dispersion_from_a_simulated_log() {
     recovers(
         &[FitParameter::MeanderStd, FitParameter::ClusterVelocityStd],

@@ -1,5 +1,5 @@
 //! End-to-end runs of `cpt-arena plume fit` through the real binary: a short log that the
-//! simulator made, a few evaluations (the 20 % recovery is tests/plume_fit.rs's, through the
+//! simulator made, a few evaluations (the 20 % recovery is tests/it/plume_fit.rs's, through the
 //! library), the fitted table read back into an arena, and bad input refused.
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

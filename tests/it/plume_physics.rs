@@ -1,5 +1,5 @@
 //! Physical checks of the synthetic plume (MODELS.md sections 3 and 4).
-//! Slow statistical versions: `cargo test --release --test plume_physics -- --ignored`.
+//! Slow statistical versions: `cargo test --release --test it -- --ignored plume_physics::`.
 use cpt_arena::arena::{Arena, Obstacle};
 use cpt_arena::plume::{Plume, WindField};
 use cpt_arena::sensor::{EdgeDetector, Mics5524, Mics5524Params, SampleClock};
@@ -306,7 +306,7 @@ fn meander_statistics_do_not_change_when_the_step_is_halved() {
 }
 
 #[test]
-#[ignore = "slow: cargo test --release --test plume_physics -- --ignored"]
+#[ignore = "slow: cargo test --release --test it -- --ignored plume_physics::"]
 fn meander_statistics_do_not_change_when_the_step_is_halved_long() {
     check_meander_dt_independence(20_000.0, 0.03);
 }
@@ -526,7 +526,7 @@ fn probe_statistics_do_not_change_when_the_step_is_halved() {
 }
 
 #[test]
-#[ignore = "slow: cargo test --release --test plume_physics -- --ignored"]
+#[ignore = "slow: cargo test --release --test it -- --ignored plume_physics::"]
 fn probe_statistics_do_not_change_when_the_step_is_halved_long() {
     check_statistics_dt_independence(12, 600.0);
 }

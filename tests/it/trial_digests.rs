@@ -1,7 +1,7 @@
 //! Golden digests: for every shipped robot arena and every controller, the outcome and a SHA-256
 //! of the full trajectory of one fixed-seed trial are pinned in `tests/fixtures/digests.json`,
 //! so any change in behaviour is seen. After an intended change, regenerate with
-//! `CPT_UPDATE_DIGESTS=1 cargo test --test trial_digests` and say why in the commit.
+//! `CPT_UPDATE_DIGESTS=1 cargo test --test it -- trial_digests::` and say why in the commit.
 //!
 //! The wind-tunnel arenas are 0.20 m wide, narrower than the robot (0.22 m with its wheels): the
 //! robot is refused there with the wall named, which is pinned too.

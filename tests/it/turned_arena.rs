@@ -6,7 +6,7 @@
 //!
 //! Slow (800 trials per arena and angle; robot-open, robot-obstacle and robot-open with walls);
 //! run it in release:
-//!   cargo test --release --test turned_arena -- --ignored --nocapture
+//!   cargo test --release --test it -- --ignored --nocapture turned_arena::
 //! `TURNED_TRIALS` (default 200) sets the trials per controller and arena, `TURNED_ANGLES_DEG`
 //! (default "30,137") the angles.
 use std::path::{Path, PathBuf};
@@ -49,7 +49,7 @@ fn outcomes(arena: &Path, kind: ControllerKind, n: u64) -> Vec<(bool, f64)> {
 }
 
 #[test]
-#[ignore = "slow statistical check: cargo test --release --test turned_arena -- --ignored"]
+#[ignore = "slow statistical check: cargo test --release --test it -- --ignored turned_arena::"]
 fn a_turned_arena_gives_every_controller_the_same_success_rate() {
     let n: u64 = std::env::var("TURNED_TRIALS")
         .ok()
