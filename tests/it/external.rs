@@ -14,9 +14,7 @@ use cpt_arena::experiment::{BodySpec, Setup};
 use cpt_arena::gp::{FitOptions, GpModel};
 use cpt_arena::trial::Outcome;
 
-#[path = "support/cli.rs"]
-mod cli;
-use cli::{bin, run, stderr};
+use crate::support::cli::{bin, run, stderr};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -479,7 +477,7 @@ fn rehearse_takes_a_program_as_one_more_contender() {
 /// Over 200 trials in robot-open the external GP client on the shipped model succeeds as
 /// often as the built-in gp controller, within sampling noise (a two-proportion z-test at the
 /// 1 % level). Slow (the client computes in pure Python; about 100 s here): `cargo test
-/// --release --test external -- --ignored`.
+/// --release --test it -- --ignored external::`.
 #[test]
 #[ignore]
 fn the_gp_client_succeeds_as_often_as_the_built_in_gp() {
