@@ -243,7 +243,7 @@ pub fn expected_live_filaments(arena: &Arena) -> f64 {
 }
 
 /// The constants of one open-field filament step.
-struct FreeStep {
+struct StepParams {
     dt_s: f64,
     /// sqrt(2 D dt): the white-noise walk's step.
     sigma: f64,
@@ -430,148 +430,28 @@ impl Plume {
         let sigma = (2.0 * self.diffusivity * dt_s).sqrt();
         let decay = (-dt_s / self.cluster_time_s).exp();
         let kick = self.cluster_std_mps * (1.0 - decay * decay).sqrt();
-        let grow = self.growth * dt_s;
-        let r2_max = self.r2_max;
-        let [x0, x1, y0, y1] = self.bounds;
         let [_, _, dx, dy] = self.wind.mean_flow();
-        let n = self.x.len();
-        let (mut left, mut faded) = (0u64, 0u64);
+        let k = StepParams {
+            dt_s,
+            sigma,
+            decay,
+            kick,
+            grow: self.growth * dt_s,
+            r2_max: self.r2_max,
+            bounds: self.bounds,
+            flow: self.wind.mean_flow(),
+        };
         let bounces = self
             .outline
             .as_ref()
             .is_some_and(|o| o.reflect.iter().any(|r| *r));
-        if self.wind.is_free() && !bounces {
-            // The common open-field case: a branch-free loop over flat arrays (removal is flagged
-            // and done afterwards), compiled for each combination of the two random forces, so
-            // that a force that is off costs nothing (robot arenas have no white-noise walk,
-            // the tunnels no cluster velocity).
-            let k = FreeStep {
-                dt_s,
-                sigma,
-                decay,
-                kick,
-                grow,
-                r2_max,
-                bounds: self.bounds,
-                flow: self.wind.mean_flow(),
-            };
-            let any_out = match (sigma > 0.0, kick > 0.0) {
-                (true, true) => self.move_free::<true, true>(&k),
-                (true, false) => self.move_free::<true, false>(&k),
-                (false, true) => self.move_free::<false, true>(&k),
-                (false, false) => self.move_free::<false, false>(&k),
-            };
-            let outline = self.outline.as_ref();
-            if any_out || outline.is_some() {
-                for (x, (y, r2)) in self.x.iter_mut().zip(self.y.iter().zip(&self.r2)) {
-                    if *x < x0
-                        || *x > x1
-                        || *y < y0
-                        || *y > y1
-                        || outline.is_some_and(|o| !o.contains(*x, *y))
-                    {
-                        left += 1;
-                        *x = f64::NAN;
-                    } else if *r2 > r2_max {
-                        faded += 1;
-                        *x = f64::NAN;
-                    }
-                }
-            }
+        let (left, faded) = if self.wind.is_free() && !bounces {
+            self.step_free(&k)
         } else {
-            let two_dt = 2.0 * dt_s;
-            let [rx0, rx1, ry0, ry1] = self.reflect;
-            let diffusivity = self.diffusivity;
-            self.vel_u.resize(n, 0.0);
-            self.vel_v.resize(n, 0.0);
-            self.wake.resize(n, 0.0);
-            self.wind.batch(
-                &self.x,
-                &self.y,
-                &mut self.vel_u,
-                &mut self.vel_v,
-                &mut self.wake,
-            );
-            let wind = &self.wind;
-            for i in 0..n {
-                let (px, py) = (self.x[i], self.y[i]);
-                let (xi, eta) = increments(splitmix64(&mut self.stream[i]));
-                let extra = self.wake[i];
-                let s = if extra > 0.0 {
-                    ((diffusivity + extra) * two_dt).sqrt()
-                } else {
-                    sigma
-                };
-                let (cu, cv) = (self.cu[i], self.cv[i]);
-                let mut nx = px + (self.vel_u[i] + cu) * dt_s + s * (xi * dx - eta * dy);
-                let mut ny = py + (self.vel_v[i] + cv) * dt_s + s * (xi * dy + eta * dx);
-                if kick > 0.0 {
-                    let (ca, cb) = increments(splitmix64(&mut self.cstream[i]));
-                    self.cu[i] = decay * cu + kick * (ca * dx - cb * dy);
-                    self.cv[i] = decay * cv + kick * (ca * dy + cb * dx);
-                }
-                if (rx0 && nx < x0) || (rx1 && nx > x1) {
-                    nx = reflect(nx, x0, x1);
-                }
-                if (ry0 && ny < y0) || (ry1 && ny > y1) {
-                    ny = reflect(ny, y0, y1);
-                }
-                let mut gone = false;
-                if let Some(o) = &self.outline
-                    && !o.contains(nx, ny)
-                {
-                    match o.bounce(px, py, nx, ny) {
-                        Some(p) => (nx, ny) = p,
-                        None => gone = true,
-                    }
-                }
-                if !wind.project_out(&mut nx, &mut ny) {
-                    // Trapped between overlapping obstacles: stay at the last free position.
-                    (nx, ny) = (px, py);
-                }
-                let r2 = self.r2[i] + grow;
-                self.r2[i] = r2;
-                if gone
-                    || nx < x0
-                    || nx > x1
-                    || ny < y0
-                    || ny > y1
-                    || self.outline.as_ref().is_some_and(|o| !o.contains(nx, ny))
-                {
-                    left += 1;
-                    nx = f64::NAN;
-                } else if r2 > r2_max {
-                    faded += 1;
-                    nx = f64::NAN;
-                }
-                self.x[i] = nx;
-                self.y[i] = ny;
-            }
-        }
+            self.step_general(&k)
+        };
         if left + faded > 0 {
-            // Rare (about one step in ten): compact the arrays in order, no allocation.
-            let mut w = 0;
-            for r in 0..self.x.len() {
-                if !self.x[r].is_nan() {
-                    self.x[w] = self.x[r];
-                    self.y[w] = self.y[r];
-                    self.r2[w] = self.r2[r];
-                    self.cu[w] = self.cu[r];
-                    self.cv[w] = self.cv[r];
-                    self.cstream[w] = self.cstream[r];
-                    self.stream[w] = self.stream[r];
-                    w += 1;
-                }
-            }
-            self.x.truncate(w);
-            self.y.truncate(w);
-            self.r2.truncate(w);
-            self.cu.truncate(w);
-            self.cv.truncate(w);
-            self.cstream.truncate(w);
-            self.stream.truncate(w);
-            self.counts.left += left;
-            self.counts.faded += faded;
+            self.remove_gone(left, faded);
         }
         // The cluster being released steps as its filaments did, for its later siblings.
         let (cu, cv, mut cstream) = self.cluster_template;
@@ -585,12 +465,167 @@ impl Plume {
         self.wind.step(dt_s, &mut self.rng);
     }
 
+    /// The common open-field step (see [`Plume::step`]): every filament moved by
+    /// [`Plume::move_free`], then those that left the field or faded marked as gone (NaN x).
+    /// Returns how many (left, faded).
+    #[inline]
+    fn step_free(&mut self, k: &StepParams) -> (u64, u64) {
+        let [x0, x1, y0, y1] = k.bounds;
+        let r2_max = k.r2_max;
+        let (mut left, mut faded) = (0u64, 0u64);
+        // The common open-field case: a branch-free loop over flat arrays (removal is flagged
+        // and done afterwards), compiled for each combination of the two random forces, so
+        // that a force that is off costs nothing (robot arenas have no white-noise walk,
+        // the tunnels no cluster velocity).
+        let any_out = match (k.sigma > 0.0, k.kick > 0.0) {
+            (true, true) => self.move_free::<true, true>(k),
+            (true, false) => self.move_free::<true, false>(k),
+            (false, true) => self.move_free::<false, true>(k),
+            (false, false) => self.move_free::<false, false>(k),
+        };
+        let outline = self.outline.as_ref();
+        if any_out || outline.is_some() {
+            for (x, (y, r2)) in self.x.iter_mut().zip(self.y.iter().zip(&self.r2)) {
+                if *x < x0
+                    || *x > x1
+                    || *y < y0
+                    || *y > y1
+                    || outline.is_some_and(|o| !o.contains(*x, *y))
+                {
+                    left += 1;
+                    *x = f64::NAN;
+                } else if *r2 > r2_max {
+                    faded += 1;
+                    *x = f64::NAN;
+                }
+            }
+        }
+        (left, faded)
+    }
+
+    /// The step of a field with obstacles, a meander that is not free, or walls a filament
+    /// bounces off (see [`Plume::step`]): the wind at every filament, then each moved, reflected
+    /// or bounced, kept out of obstacles and grown; those that left or faded are marked as gone
+    /// (NaN x). Returns how many (left, faded).
+    #[inline]
+    fn step_general(&mut self, k: &StepParams) -> (u64, u64) {
+        let StepParams {
+            dt_s,
+            sigma,
+            decay,
+            kick,
+            grow,
+            r2_max,
+            ..
+        } = *k;
+        let [x0, x1, y0, y1] = k.bounds;
+        let [_, _, dx, dy] = k.flow;
+        let n = self.x.len();
+        let (mut left, mut faded) = (0u64, 0u64);
+        let two_dt = 2.0 * dt_s;
+        let [rx0, rx1, ry0, ry1] = self.reflect;
+        let diffusivity = self.diffusivity;
+        self.vel_u.resize(n, 0.0);
+        self.vel_v.resize(n, 0.0);
+        self.wake.resize(n, 0.0);
+        self.wind.batch(
+            &self.x,
+            &self.y,
+            &mut self.vel_u,
+            &mut self.vel_v,
+            &mut self.wake,
+        );
+        let wind = &self.wind;
+        for i in 0..n {
+            let (px, py) = (self.x[i], self.y[i]);
+            let (xi, eta) = increments(splitmix64(&mut self.stream[i]));
+            let extra = self.wake[i];
+            let s = if extra > 0.0 {
+                ((diffusivity + extra) * two_dt).sqrt()
+            } else {
+                sigma
+            };
+            let (cu, cv) = (self.cu[i], self.cv[i]);
+            let mut nx = px + (self.vel_u[i] + cu) * dt_s + s * (xi * dx - eta * dy);
+            let mut ny = py + (self.vel_v[i] + cv) * dt_s + s * (xi * dy + eta * dx);
+            if kick > 0.0 {
+                let (ca, cb) = increments(splitmix64(&mut self.cstream[i]));
+                self.cu[i] = decay * cu + kick * (ca * dx - cb * dy);
+                self.cv[i] = decay * cv + kick * (ca * dy + cb * dx);
+            }
+            if (rx0 && nx < x0) || (rx1 && nx > x1) {
+                nx = reflect(nx, x0, x1);
+            }
+            if (ry0 && ny < y0) || (ry1 && ny > y1) {
+                ny = reflect(ny, y0, y1);
+            }
+            let mut gone = false;
+            if let Some(o) = &self.outline
+                && !o.contains(nx, ny)
+            {
+                match o.bounce(px, py, nx, ny) {
+                    Some(p) => (nx, ny) = p,
+                    None => gone = true,
+                }
+            }
+            if !wind.project_out(&mut nx, &mut ny) {
+                // Trapped between overlapping obstacles: stay at the last free position.
+                (nx, ny) = (px, py);
+            }
+            let r2 = self.r2[i] + grow;
+            self.r2[i] = r2;
+            if gone
+                || nx < x0
+                || nx > x1
+                || ny < y0
+                || ny > y1
+                || self.outline.as_ref().is_some_and(|o| !o.contains(nx, ny))
+            {
+                left += 1;
+                nx = f64::NAN;
+            } else if r2 > r2_max {
+                faded += 1;
+                nx = f64::NAN;
+            }
+            self.x[i] = nx;
+            self.y[i] = ny;
+        }
+        (left, faded)
+    }
+
+    /// Removes the filaments marked as gone (NaN x), keeping the others in order, and counts
+    /// them. Rare (about one step in ten); no allocation.
+    fn remove_gone(&mut self, left: u64, faded: u64) {
+        let mut w = 0;
+        for r in 0..self.x.len() {
+            if !self.x[r].is_nan() {
+                self.x[w] = self.x[r];
+                self.y[w] = self.y[r];
+                self.r2[w] = self.r2[r];
+                self.cu[w] = self.cu[r];
+                self.cv[w] = self.cv[r];
+                self.cstream[w] = self.cstream[r];
+                self.stream[w] = self.stream[r];
+                w += 1;
+            }
+        }
+        self.x.truncate(w);
+        self.y.truncate(w);
+        self.r2.truncate(w);
+        self.cu.truncate(w);
+        self.cv.truncate(w);
+        self.cstream.truncate(w);
+        self.stream.truncate(w);
+        self.counts.left += left;
+        self.counts.faded += faded;
+    }
+
     /// Moves every filament of an open field by one step (see [`Plume::step`]); `WALK` and
     /// `CLUSTER` say whether the white-noise walk and the cluster velocity are on (a force that
     /// is off is exactly zero, so leaving it out changes nothing). Returns true when some
     /// filament left the field or faded.
     #[inline(always)]
-    fn move_free<const WALK: bool, const CLUSTER: bool>(&mut self, k: &FreeStep) -> bool {
+    fn move_free<const WALK: bool, const CLUSTER: bool>(&mut self, k: &StepParams) -> bool {
         let n = self.x.len();
         let [x0, x1, y0, y1] = k.bounds;
         let [u0, v0, dx, dy] = k.flow;

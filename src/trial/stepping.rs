@@ -305,6 +305,96 @@ fn sense(
     Ok(())
 }
 
+/// What a controller-driven body carries from one step of the core to the next.
+struct Ticks {
+    /// The samples since the controller's last tick, V.
+    samples: Vec<f64>,
+    /// The controller's state label for the current period.
+    state: &'static str,
+    /// A command the body takes up at a later step (a realtime program's latency).
+    pending: Option<(u64, BodyVelocity)>,
+}
+
+/// Why the sample and control phases end a run.
+enum Halt {
+    /// A non-finite value appeared in this module (`sensor`, `controller`).
+    NonFinite(&'static str),
+    /// The controller failed.
+    Controller(ControllerFailure),
+}
+
+/// Phases 3 and 4 of physics step `step` for a controller-driven body: the ADC reads the odour
+/// at the sensor (every sensor period, from step 1), then the controller ticks on the samples
+/// since its last tick (every control period) and commands the body, at once or after the
+/// motion's delay.
+#[inline]
+fn sample_and_control(
+    step: u64,
+    clocks: &Clocks,
+    body: &mut Body,
+    controller: &mut dyn Controller,
+    odour: &mut Odour<'_>,
+    ticks: &mut Ticks,
+    observers: &mut [&mut dyn Observer],
+) -> Result<(), Halt> {
+    let t = step as f64 * clocks.dt_s;
+    // 3. Sample.
+    if step.is_multiple_of(clocks.sensor_every) && step > 0 {
+        let (v, finite) = match odour {
+            // The ADC turns a NaN into count 0 (a float-to-int cast saturates), so the
+            // analog state is checked too, or a broken sensor would read as clean air.
+            Odour::Live { sensor, noise } => {
+                let v = sensor.sample(noise);
+                (v, v.is_finite() && sensor.volts().is_finite())
+            }
+            Odour::Field(field) => {
+                let (sx, sy) = body.sensor_position();
+                let v = field.volts(t, sx, sy);
+                (v, v.is_finite())
+            }
+        };
+        if !finite {
+            return Err(Halt::NonFinite("sensor"));
+        }
+        ticks.samples.push(v);
+        let sample = Sample {
+            t_s: t,
+            pose: body.pose(),
+            volts: v,
+            state: ticks.state,
+        };
+        for o in observers.iter_mut() {
+            o.on_sample(&sample);
+        }
+    }
+    // 4. Control: the controller sees the samples since its last tick.
+    if step.is_multiple_of(clocks.control_every) {
+        let motion = match controller.try_tick(&Observation {
+            t_s: t,
+            samples_v: &ticks.samples,
+        }) {
+            Ok(motion) => motion,
+            Err(failure) => return Err(Halt::Controller(failure)),
+        };
+        ticks.samples.clear();
+        if !motion.velocity.is_finite() {
+            return Err(Halt::NonFinite("controller"));
+        }
+        ticks.state = motion.state;
+        for o in observers.iter_mut() {
+            o.on_command(t, &motion);
+        }
+        if motion.delay_s > 0.0 {
+            let later = (motion.delay_s / clocks.dt_s).ceil() as u64;
+            ticks.pending = Some((step + later, motion.velocity));
+        } else {
+            ticks.pending = None;
+            body.command(motion.velocity);
+        }
+    }
+    Ok(())
+}
+
 /// Runs `body`, driven by `driver`, in `arena` with `plume` until the rules end it or the time
 /// limit of `clocks` runs out. A pure function of its inputs and the streams they hold. Without a
 /// plume (a body reading an [`OdourField`]) the sense phase and [`Observer::on_plume`] are
@@ -330,8 +420,11 @@ pub fn run_agent(
         controller.reset(setup, rng.clone());
     }
     let samples_per_tick = (clocks.control_every / clocks.sensor_every).max(1) as usize;
-    let mut samples: Vec<f64> = Vec::with_capacity(samples_per_tick + 1);
-    let mut state: &'static str = "start";
+    let mut ticks = Ticks {
+        samples: Vec::with_capacity(samples_per_tick + 1),
+        state: "start",
+        pending: None,
+    };
     let open = arena.field.boundary == Boundary::Open;
     let camera = rules.camera_hz.filter(|hz| *hz > 0.0);
     let mut next_frame: u64 = 0;
@@ -343,8 +436,6 @@ pub fn run_agent(
     let mut time_to_source = None;
     let mut numerical_error = None;
     let mut controller_error = None;
-    // A command the body takes up at a later step (a realtime program's latency).
-    let mut pending: Option<(u64, BodyVelocity)> = None;
     let mut step: u64 = 0;
     let at_source = |p: Pose2| arena.distance_to_source(p.x_m, p.y_m) <= arena.success_radius_m;
     let mut fail = |step: u64, module: &'static str| {
@@ -384,69 +475,27 @@ pub fn run_agent(
         if let Driver::Controller {
             controller, odour, ..
         } = &mut driver
+            && let Err(halt) = sample_and_control(
+                step,
+                clocks,
+                body,
+                &mut **controller,
+                odour,
+                &mut ticks,
+                observers,
+            )
         {
-            // 3. Sample.
-            if step.is_multiple_of(clocks.sensor_every) && step > 0 {
-                let (v, finite) = match odour {
-                    // The ADC turns a NaN into count 0 (a float-to-int cast saturates), so the
-                    // analog state is checked too, or a broken sensor would read as clean air.
-                    Odour::Live { sensor, noise } => {
-                        let v = sensor.sample(noise);
-                        (v, v.is_finite() && sensor.volts().is_finite())
-                    }
-                    Odour::Field(field) => {
-                        let (sx, sy) = body.sensor_position();
-                        let v = field.volts(t, sx, sy);
-                        (v, v.is_finite())
-                    }
-                };
-                if !finite {
-                    fail(step, "sensor");
+            match halt {
+                Halt::NonFinite(module) => {
+                    fail(step, module);
                     outcome = Outcome::NumericalError;
-                    break;
                 }
-                samples.push(v);
-                let sample = Sample {
-                    t_s: t,
-                    pose: body.pose(),
-                    volts: v,
-                    state,
-                };
-                for o in observers.iter_mut() {
-                    o.on_sample(&sample);
+                Halt::Controller(failure) => {
+                    controller_error = Some(failure);
+                    outcome = Outcome::ControllerError;
                 }
             }
-            // 4. Control: the controller sees the samples since its last tick.
-            if step.is_multiple_of(clocks.control_every) {
-                let motion = match controller.try_tick(&Observation {
-                    t_s: t,
-                    samples_v: &samples,
-                }) {
-                    Ok(motion) => motion,
-                    Err(failure) => {
-                        controller_error = Some(failure);
-                        outcome = Outcome::ControllerError;
-                        break;
-                    }
-                };
-                samples.clear();
-                if !motion.velocity.is_finite() {
-                    fail(step, "controller");
-                    outcome = Outcome::NumericalError;
-                    break;
-                }
-                state = motion.state;
-                for o in observers.iter_mut() {
-                    o.on_command(t, &motion);
-                }
-                if motion.delay_s > 0.0 {
-                    let later = (motion.delay_s / dt).ceil() as u64;
-                    pending = Some((step + later, motion.velocity));
-                } else {
-                    pending = None;
-                    body.command(motion.velocity);
-                }
-            }
+            break;
         }
         if step >= clocks.total_steps {
             break;
@@ -455,11 +504,11 @@ pub fn run_agent(
         if let Driver::Behaviour(b) = &mut driver {
             body.command(b.command(t, dt));
         }
-        if let Some((at, v)) = pending
+        if let Some((at, v)) = ticks.pending
             && step >= at
         {
             body.command(v);
-            pending = None;
+            ticks.pending = None;
         }
         body.step(arena, dt);
         step += 1;
