@@ -7,6 +7,8 @@
 //! code that needs the edge (containment, walls, the plume's walls and outlet) asks the field.
 use serde::{Deserialize, Serialize};
 
+use super::{finite, positive};
+
 /// How the field's edge behaves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -216,8 +218,62 @@ impl Field {
         }
     }
 
+    /// Checks the `[field]` section: a polygon's outline first (its box is derived from it, so
+    /// the box's messages would name keys the file does not have), then the box, its size, a
+    /// polygon's area and the wall thickness. Returns (field, problem) on error.
+    pub(crate) fn validate(&self) -> Result<(), (String, String)> {
+        self.validate_polygon()?;
+        let polygon = !self.is_rectangle();
+        for (name, v) in [
+            ("field.x_min_m", self.x_min_m),
+            ("field.x_max_m", self.x_max_m),
+            ("field.y_min_m", self.y_min_m),
+            ("field.y_max_m", self.y_max_m),
+        ] {
+            finite(name, v)?;
+        }
+        if self.x_max_m <= self.x_min_m {
+            return Err((
+                "field.x_max_m".into(),
+                format!(
+                    "must exceed field.x_min_m ({} <= {}): the field has no width",
+                    self.x_max_m, self.x_min_m
+                ),
+            ));
+        }
+        if self.y_max_m <= self.y_min_m {
+            return Err((
+                "field.y_max_m".into(),
+                format!(
+                    "must exceed field.y_min_m ({} <= {}): the field has no height",
+                    self.y_max_m, self.y_min_m
+                ),
+            ));
+        }
+        if self.width_m() > 1.0e3 || self.height_m() > 1.0e3 {
+            return Err((
+                if polygon { "field.polygon_m" } else { "field" }.into(),
+                format!(
+                    "{} x {} m is larger than this simulator supports (1 km)",
+                    self.width_m(),
+                    self.height_m()
+                ),
+            ));
+        }
+        if polygon && self.area_m2() < 1e-6 {
+            return Err((
+                "field.polygon_m".into(),
+                format!(
+                    "encloses {} m^2: the field has no area (are the vertices in metres?)",
+                    self.area_m2()
+                ),
+            ));
+        }
+        positive("field.wall_thickness_m", self.wall_thickness_m)
+    }
+
     /// Checks the outline of a polygon field: returns (field, problem) on error, the problem
-    /// saying what to write. The rectangle's own keys are checked by the arena.
+    /// saying what to write. The rectangle's own keys are checked by [`Field::validate`].
     pub(crate) fn validate_polygon(&self) -> Result<(), (String, String)> {
         let Some(p) = &self.polygon_m else {
             return Ok(());

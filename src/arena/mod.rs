@@ -31,6 +31,15 @@ pub struct Source {
     pub y_m: f64,
 }
 
+impl Source {
+    /// The `[source]` section's own numbers (that it lies inside the field is checked by the
+    /// arena); on error returns (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        finite("source.x_m", self.x_m)?;
+        finite("source.y_m", self.y_m)
+    }
+}
+
 /// The fan flow: uniform speed along a direction (MODELS.md section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,6 +54,29 @@ impl Wind {
     /// Unit vector of the flow direction (downwind).
     pub fn downwind(&self) -> (f64, f64) {
         (self.direction_rad.cos(), self.direction_rad.sin())
+    }
+
+    /// The `[wind]` section: finite numbers and a speed from 0 to 50 m/s; on error returns
+    /// (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        finite("wind.speed_mps", self.speed_mps)?;
+        finite("wind.direction_rad", self.direction_rad)?;
+        if self.speed_mps < 0.0 {
+            return Err((
+                "wind.speed_mps".into(),
+                format!(
+                    "must not be negative, got {} (turn the direction instead)",
+                    self.speed_mps
+                ),
+            ));
+        }
+        if self.speed_mps > 50.0 {
+            return Err((
+                "wind.speed_mps".into(),
+                format!("{} m/s is not an indoor fan", self.speed_mps),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -74,6 +106,30 @@ impl Emission {
         let k = ((t + EPS_S) / self.period_s).floor();
         let local = t - k * self.period_s;
         local < self.open_s - EPS_S
+    }
+
+    /// The `[emission]` section: a positive period, an opening no longer than it and a phase of
+    /// at least zero; on error returns (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        positive("emission.period_s", self.period_s)?;
+        positive("emission.open_s", self.open_s)?;
+        finite("emission.phase_s", self.phase_s)?;
+        if self.open_s > self.period_s {
+            return Err((
+                "emission.open_s".into(),
+                format!(
+                    "the valve cannot be open {} s in a {} s period",
+                    self.open_s, self.period_s
+                ),
+            ));
+        }
+        if self.phase_s < 0.0 {
+            return Err((
+                "emission.phase_s".into(),
+                format!("must not be negative, got {}", self.phase_s),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -120,6 +176,50 @@ impl Steps {
     /// Number of physics steps in `period_s` (validated to be a whole number at load).
     pub fn physics_steps_in(&self, period_s: f64) -> u64 {
         (period_s / self.physics_s).round() as u64
+    }
+
+    /// The `[steps]` section: a physics step of 0.1 to 50 ms, every other clock a whole multiple
+    /// of it, and the control period a whole multiple of the sensor period; on error returns
+    /// (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        positive("steps.physics_s", self.physics_s)?;
+        if self.physics_s < 1.0e-4 || self.physics_s > 0.05 {
+            return Err((
+                "steps.physics_s".into(),
+                format!(
+                    "{} s is outside the supported 0.0001..0.05 s (a smaller step costs time, a larger one lets the robot pass through walls)",
+                    self.physics_s
+                ),
+            ));
+        }
+        for (name, v) in [
+            ("steps.plume_s", self.plume_s),
+            ("steps.sensor_s", self.sensor_s),
+            ("steps.control_s", self.control_s),
+        ] {
+            positive(name, v)?;
+            let ratio = v / self.physics_s;
+            if (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) || ratio.round() < 1.0 {
+                return Err((
+                    name.into(),
+                    format!(
+                        "{v} s is not a whole multiple of steps.physics_s = {} s",
+                        self.physics_s
+                    ),
+                ));
+            }
+        }
+        let per_control = self.control_s / self.sensor_s;
+        if (per_control - per_control.round()).abs() > 1e-6 * per_control.max(1.0) {
+            return Err((
+                "steps.control_s".into(),
+                format!(
+                    "{} s is not a whole multiple of steps.sensor_s = {} s",
+                    self.control_s, self.sensor_s
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -201,157 +301,65 @@ impl Arena {
     }
 
     /// Checks every value once. The rest of the program relies on what this establishes.
+    ///
+    /// Each section of the file has its own validator; the checks that relate sections (a point
+    /// inside the field, an obstacle clear of the source and of the starts, a start outside the
+    /// success radius) come right after the sections they relate. The checks run in a fixed
+    /// order, and the first problem found is the one reported.
     pub fn validate(&self) -> Result<(), ArenaError> {
-        let path = self.display_origin();
-        let bad = |field: &str, problem: String| ArenaError::Invalid {
-            path: path.clone(),
-            field: field.to_string(),
-            problem,
-        };
-        let finite = |field: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(bad(field, format!("must be a finite number, got {v}")))
-            }
-        };
-        let positive = |field: &str, v: f64| {
-            finite(field, v)?;
-            if v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("must be positive, got {v}")))
-            }
-        };
+        self.first_problem()
+            .map_err(|(field, problem)| ArenaError::Invalid {
+                path: self.display_origin(),
+                field,
+                problem,
+            })
+    }
 
-        crate::util::check_name(&self.name).map_err(|problem| bad("name", problem))?;
-        let f = &self.field;
-        // A polygon's outline first: its box is derived from it, so the box's messages would
-        // name keys the file does not have.
-        f.validate_polygon()
-            .map_err(|(field, problem)| bad(&field, problem))?;
-        let polygon = !f.is_rectangle();
-        for (name, v) in [
-            ("field.x_min_m", f.x_min_m),
-            ("field.x_max_m", f.x_max_m),
-            ("field.y_min_m", f.y_min_m),
-            ("field.y_max_m", f.y_max_m),
-        ] {
-            finite(name, v)?;
+    /// The checks of [`Arena::validate`], in their order: the first problem found, as (field,
+    /// problem).
+    fn first_problem(&self) -> Result<(), (String, String)> {
+        crate::util::check_name(&self.name).map_err(|problem| ("name".to_string(), problem))?;
+        self.field.validate()?;
+        self.source.validate()?;
+        inside_field(&self.field, "source", "", self.source.x_m, self.source.y_m)?;
+        self.validate_starts()?;
+        self.wind.validate()?;
+        self.emission.validate()?;
+        self.validate_obstacles()?;
+        positive("success_radius_m", self.success_radius_m)?;
+        self.check_starts_away_from_source()?;
+        validate_time_limit(self.time_limit_s)?;
+        self.steps.validate()?;
+        self.plume.validate()?;
+        if let Some(array) = &self.sensor_array {
+            array.validate()?;
         }
-        if f.x_max_m <= f.x_min_m {
-            return Err(bad(
-                "field.x_max_m",
-                format!(
-                    "must exceed field.x_min_m ({} <= {}): the field has no width",
-                    f.x_max_m, f.x_min_m
-                ),
-            ));
-        }
-        if f.y_max_m <= f.y_min_m {
-            return Err(bad(
-                "field.y_max_m",
-                format!(
-                    "must exceed field.y_min_m ({} <= {}): the field has no height",
-                    f.y_max_m, f.y_min_m
-                ),
-            ));
-        }
-        if f.width_m() > 1.0e3 || f.height_m() > 1.0e3 {
-            return Err(bad(
-                if polygon { "field.polygon_m" } else { "field" },
-                format!(
-                    "{} x {} m is larger than this simulator supports (1 km)",
-                    f.width_m(),
-                    f.height_m()
-                ),
-            ));
-        }
-        if polygon && f.area_m2() < 1e-6 {
-            return Err(bad(
-                "field.polygon_m",
-                format!(
-                    "encloses {} m^2: the field has no area (are the vertices in metres?)",
-                    f.area_m2()
-                ),
-            ));
-        }
-        positive("field.wall_thickness_m", f.wall_thickness_m)?;
+        Ok(())
+    }
 
-        finite("source.x_m", self.source.x_m)?;
-        finite("source.y_m", self.source.y_m)?;
-        if !f.contains(self.source.x_m, self.source.y_m) {
-            return Err(bad(
-                "source",
-                format!(
-                    "({}, {}) lies outside the field{}",
-                    self.source.x_m,
-                    self.source.y_m,
-                    outside_hint(f)
-                ),
-            ));
-        }
-
+    /// The `[[start]]` poses: at least one, each of finite numbers and inside the field (pose by
+    /// pose, so the first bad pose is the one reported).
+    fn validate_starts(&self) -> Result<(), (String, String)> {
         if self.starts.is_empty() {
-            return Err(bad("start", "at least one [[start]] pose is needed".into()));
+            return Err((
+                "start".into(),
+                "at least one [[start]] pose is needed".into(),
+            ));
         }
         for (i, s) in self.starts.iter().enumerate() {
-            finite(&format!("start[{i}].x_m"), s.x_m)?;
-            finite(&format!("start[{i}].y_m"), s.y_m)?;
-            finite(&format!("start[{i}].heading_rad"), s.heading_rad)?;
-            if !f.contains(s.x_m, s.y_m) {
-                return Err(bad(
-                    &format!("start[{i}]"),
-                    format!(
-                        "({}, {}) lies outside the field{}",
-                        s.x_m,
-                        s.y_m,
-                        outside_hint(f)
-                    ),
-                ));
-            }
+            let at = format!("start[{i}]");
+            validate_start(&at, s)?;
+            inside_field(&self.field, &at, "", s.x_m, s.y_m)?;
         }
+        Ok(())
+    }
 
-        finite("wind.speed_mps", self.wind.speed_mps)?;
-        finite("wind.direction_rad", self.wind.direction_rad)?;
-        if self.wind.speed_mps < 0.0 {
-            return Err(bad(
-                "wind.speed_mps",
-                format!(
-                    "must not be negative, got {} (turn the direction instead)",
-                    self.wind.speed_mps
-                ),
-            ));
-        }
-        if self.wind.speed_mps > 50.0 {
-            return Err(bad(
-                "wind.speed_mps",
-                format!("{} m/s is not an indoor fan", self.wind.speed_mps),
-            ));
-        }
-
-        positive("emission.period_s", self.emission.period_s)?;
-        positive("emission.open_s", self.emission.open_s)?;
-        finite("emission.phase_s", self.emission.phase_s)?;
-        if self.emission.open_s > self.emission.period_s {
-            return Err(bad(
-                "emission.open_s",
-                format!(
-                    "the valve cannot be open {} s in a {} s period",
-                    self.emission.open_s, self.emission.period_s
-                ),
-            ));
-        }
-        if self.emission.phase_s < 0.0 {
-            return Err(bad(
-                "emission.phase_s",
-                format!("must not be negative, got {}", self.emission.phase_s),
-            ));
-        }
-
+    /// The `[[obstacle]]` tables: at most 10 000, each with valid numbers
+    /// ([`Obstacle::validate`]) and then placed in the arena (obstacle by obstacle).
+    fn validate_obstacles(&self) -> Result<(), (String, String)> {
         if self.obstacles.len() > 10_000 {
-            return Err(bad(
-                "obstacle",
+            return Err((
+                "obstacle".into(),
                 format!(
                     "{} obstacles: more than the 10000 this simulator supports",
                     self.obstacles.len()
@@ -359,106 +367,51 @@ impl Arena {
             ));
         }
         for (i, o) in self.obstacles.iter().enumerate() {
-            o.validate(&format!("obstacle[{i}]"))
-                .map_err(|(field, problem)| bad(&field, problem))?;
-            let (cx, cy) = o.centre();
-            if !f.contains(cx, cy) {
-                return Err(bad(
-                    &format!("obstacle[{i}]"),
-                    format!(
-                        "its centre ({cx}, {cy}) lies outside the field{}",
-                        outside_hint(f)
-                    ),
+            o.validate(&format!("obstacle[{i}]"))?;
+            self.check_obstacle_placement(i, o)?;
+        }
+        Ok(())
+    }
+
+    /// Cross-section checks of obstacle `i`: its centre inside the field, the source not under
+    /// it, and no start pose under it.
+    fn check_obstacle_placement(&self, i: usize, o: &Obstacle) -> Result<(), (String, String)> {
+        let at = format!("obstacle[{i}]");
+        let (cx, cy) = o.centre();
+        inside_field(&self.field, &at, "its centre ", cx, cy)?;
+        if o.contains(self.source.x_m, self.source.y_m) {
+            return Err((
+                at,
+                format!(
+                    "covers the source at ({}, {})",
+                    self.source.x_m, self.source.y_m
+                ),
+            ));
+        }
+        for (j, s) in self.starts.iter().enumerate() {
+            if o.contains(s.x_m, s.y_m) {
+                return Err((
+                    format!("start[{j}]"),
+                    format!("({}, {}) lies inside obstacle[{i}]", s.x_m, s.y_m),
                 ));
-            }
-            if o.contains(self.source.x_m, self.source.y_m) {
-                return Err(bad(
-                    &format!("obstacle[{i}]"),
-                    format!(
-                        "covers the source at ({}, {})",
-                        self.source.x_m, self.source.y_m
-                    ),
-                ));
-            }
-            for (j, s) in self.starts.iter().enumerate() {
-                if o.contains(s.x_m, s.y_m) {
-                    return Err(bad(
-                        &format!("start[{j}]"),
-                        format!("({}, {}) lies inside obstacle[{i}]", s.x_m, s.y_m),
-                    ));
-                }
             }
         }
+        Ok(())
+    }
 
-        positive("success_radius_m", self.success_radius_m)?;
+    /// Cross-section check: no start pose within `success_radius_m` of the source.
+    fn check_starts_away_from_source(&self) -> Result<(), (String, String)> {
         for (j, s) in self.starts.iter().enumerate() {
             let d = (s.x_m - self.source.x_m).hypot(s.y_m - self.source.y_m);
             if d <= self.success_radius_m {
-                return Err(bad(
-                    &format!("start[{j}]"),
+                return Err((
+                    format!("start[{j}]"),
                     format!(
                         "({}, {}) lies {d:.3} m from the source, within success_radius_m = {} m: every trial from it would succeed at once",
                         s.x_m, s.y_m, self.success_radius_m
                     ),
                 ));
             }
-        }
-        positive("time_limit_s", self.time_limit_s)?;
-        if self.time_limit_s > 86_400.0 {
-            return Err(bad(
-                "time_limit_s",
-                format!(
-                    "{} s is more than a day of simulated time",
-                    self.time_limit_s
-                ),
-            ));
-        }
-
-        let st = &self.steps;
-        positive("steps.physics_s", st.physics_s)?;
-        if st.physics_s < 1.0e-4 || st.physics_s > 0.05 {
-            return Err(bad(
-                "steps.physics_s",
-                format!(
-                    "{} s is outside the supported 0.0001..0.05 s (a smaller step costs time, a larger one lets the robot pass through walls)",
-                    st.physics_s
-                ),
-            ));
-        }
-        for (name, v) in [
-            ("steps.plume_s", st.plume_s),
-            ("steps.sensor_s", st.sensor_s),
-            ("steps.control_s", st.control_s),
-        ] {
-            positive(name, v)?;
-            let ratio = v / st.physics_s;
-            if (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) || ratio.round() < 1.0 {
-                return Err(bad(
-                    name,
-                    format!(
-                        "{v} s is not a whole multiple of steps.physics_s = {} s",
-                        st.physics_s
-                    ),
-                ));
-            }
-        }
-        let per_control = st.control_s / st.sensor_s;
-        if (per_control - per_control.round()).abs() > 1e-6 * per_control.max(1.0) {
-            return Err(bad(
-                "steps.control_s",
-                format!(
-                    "{} s is not a whole multiple of steps.sensor_s = {} s",
-                    st.control_s, st.sensor_s
-                ),
-            ));
-        }
-        self.plume
-            .validate()
-            .map_err(|(field, problem)| bad(&field, problem))?;
-        if let Some(array) = &self.sensor_array {
-            array
-                .validate()
-                .map_err(|(field, problem)| bad(&field, problem))?;
         }
         Ok(())
     }
@@ -563,6 +516,69 @@ impl Arena {
         out.name = format!("{}-turned{:.0}", self.name, angle_rad.to_degrees());
         out.origin = None;
         out
+    }
+}
+
+/// One `[[start]]` pose's own numbers; `at` is its TOML path (`start[2]`). On error returns
+/// (field, problem).
+fn validate_start(at: &str, s: &Pose2) -> Result<(), (String, String)> {
+    finite(&format!("{at}.x_m"), s.x_m)?;
+    finite(&format!("{at}.y_m"), s.y_m)?;
+    finite(&format!("{at}.heading_rad"), s.heading_rad)
+}
+
+/// The top-level `time_limit_s`: positive, and at most a day.
+fn validate_time_limit(time_limit_s: f64) -> Result<(), (String, String)> {
+    positive("time_limit_s", time_limit_s)?;
+    if time_limit_s > 86_400.0 {
+        return Err((
+            "time_limit_s".into(),
+            format!("{time_limit_s} s is more than a day of simulated time"),
+        ));
+    }
+    Ok(())
+}
+
+/// Cross-section check: the point (x, y), the file's `at`, lies inside the field. `what` comes
+/// before the point in the message (`"its centre "`, or nothing).
+fn inside_field(
+    field: &Field,
+    at: &str,
+    what: &str,
+    x: f64,
+    y: f64,
+) -> Result<(), (String, String)> {
+    if field.contains(x, y) {
+        return Ok(());
+    }
+    Err((
+        at.to_string(),
+        format!(
+            "{what}({x}, {y}) lies outside the field{}",
+            outside_hint(field)
+        ),
+    ))
+}
+
+/// `v`, the file's `field`, is a finite number; on error returns (field, problem).
+fn finite(field: &str, v: f64) -> Result<(), (String, String)> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err((
+            field.to_string(),
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
+/// `v`, the file's `field`, is a finite positive number; on error returns (field, problem).
+fn positive(field: &str, v: f64) -> Result<(), (String, String)> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err((field.to_string(), format!("must be positive, got {v}")))
     }
 }
 
