@@ -322,107 +322,166 @@ impl RobotParams {
         })
     }
 
-    /// Checks every number once.
+    /// Checks every number once, table by table in a fixed order (the top-level
+    /// `displacement_scale`, `[sensor_mount]`, `[sensor]`, `[wheels]`, `[motor]`,
+    /// `[calibration]`), then the calibration against the motor: the first problem found is the
+    /// one reported, wherever the tables stand in the file.
     pub fn validate(&self, path: &Path) -> Result<(), RobotError> {
-        let bad = |field: &str, problem: String| RobotError::Invalid {
-            path: path.to_path_buf(),
-            field: field.to_string(),
-            problem,
-        };
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("must be a positive number, got {v}")))
-            }
-        };
+        self.first_problem()
+            .map_err(|(field, problem)| RobotError::Invalid {
+                path: path.to_path_buf(),
+                field,
+                problem,
+            })
+    }
+
+    /// The checks of [`RobotParams::validate`], in their order: the first problem found, as
+    /// (field, problem).
+    fn first_problem(&self) -> Result<(), (String, String)> {
         positive("displacement_scale", self.displacement_scale)?;
-        if let Some(m) = &self.sensor_mount
-            && let Some(v) = m.xyz_m.iter().find(|v| !(v.is_finite() && v.abs() <= 10.0))
-        {
-            return Err(bad(
-                "sensor_mount.xyz_m",
-                format!("each offset must be a finite number of metres within 10 m, got {v}"),
-            ));
+        if let Some(mount) = &self.sensor_mount {
+            mount.validate()?;
         }
         self.sensor
             .validate()
-            .map_err(|(field, problem)| bad(&format!("sensor.{field}"), problem))?;
-        let w = &self.wheels;
-        if !(w.roller_angle_rad.is_finite() && w.roller_angle_rad > 0.0 && w.roller_angle_rad < 1.4)
-        {
-            return Err(bad(
-                "wheels.roller_angle_rad",
-                format!(
-                    "must lie between 0 and 1.4 rad (80 degrees), got {}",
-                    w.roller_angle_rad
-                ),
-            ));
-        }
-        positive("wheels.mu_traction", w.mu_traction)?;
-        positive("wheels.slip_velocity_scale_mps", w.slip_velocity_scale_mps)?;
-        if !(w.rolling_resistance.is_finite() && w.rolling_resistance >= 0.0) {
-            return Err(bad(
-                "wheels.rolling_resistance",
-                format!(
-                    "must be a non-negative number, got {}",
-                    w.rolling_resistance
-                ),
-            ));
-        }
-        if let Some(r) = w.radius_m {
-            positive("wheels.radius_m", r)?;
-        }
-        let m = &self.motor;
-        positive("motor.tau_s", m.tau_s)?;
-        positive("motor.max_wheel_speed_rad_s", m.max_wheel_speed_rad_s)?;
-        if m.max_wheel_speed_rad_s > MAX_WHEEL_SPEED_RAD_S {
-            return Err(bad(
-                "motor.max_wheel_speed_rad_s",
-                format!(
-                    "{} rad/s is beyond any motor (at most {MAX_WHEEL_SPEED_RAD_S} rad/s, about 95 000 rpm)",
-                    m.max_wheel_speed_rad_s
-                ),
-            ));
-        }
-        positive("motor.mismatch", m.mismatch)?;
-        if !(m.wheel_spread.is_finite() && (0.0..=MAX_WHEEL_SPREAD).contains(&m.wheel_spread)) {
-            return Err(bad(
-                "motor.wheel_spread",
-                format!(
-                    "must be between 0 and {MAX_WHEEL_SPREAD} (a standard deviation around 1), got {}",
-                    m.wheel_spread
-                ),
-            ));
-        }
-        if m.pwm_max <= 0 || m.pwm_max > 65_535 {
-            return Err(bad(
-                "motor.pwm_max",
-                format!("must be between 1 and 65535, got {}", m.pwm_max),
-            ));
-        }
-        if m.deadband_pwm < 0 || m.deadband_pwm >= m.pwm_max {
-            return Err(bad(
-                "motor.deadband_pwm",
-                format!(
-                    "must be between 0 and motor.pwm_max - 1 ({}), got {}",
-                    m.pwm_max - 1,
-                    m.deadband_pwm
-                ),
-            ));
-        }
-        self.calibration
-            .validate()
-            .map_err(|(field, problem)| bad(&field, problem))?;
+            .map_err(|(field, problem)| (format!("sensor.{field}"), problem))?;
+        self.wheels.validate()?;
+        self.motor.validate()?;
+        self.calibration.validate()?;
+        self.check_calibration_within_pwm_max()
+    }
+
+    /// Cross-section check: the calibration table's PWM counts go no higher than
+    /// `motor.pwm_max`.
+    fn check_calibration_within_pwm_max(&self) -> Result<(), (String, String)> {
         if let Some(last) = self.calibration.pwm.last()
-            && *last > m.pwm_max
+            && *last > self.motor.pwm_max
         {
-            return Err(bad(
-                "calibration.pwm",
-                format!("goes up to {last}, beyond motor.pwm_max = {}", m.pwm_max),
+            return Err((
+                "calibration.pwm".into(),
+                format!(
+                    "goes up to {last}, beyond motor.pwm_max = {}",
+                    self.motor.pwm_max
+                ),
             ));
         }
         Ok(())
+    }
+}
+
+impl SensorMount {
+    /// The `[sensor_mount]` table: each offset a finite number of metres within 10 m; on error
+    /// returns (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        if let Some(v) = self
+            .xyz_m
+            .iter()
+            .find(|v| !(v.is_finite() && v.abs() <= 10.0))
+        {
+            return Err((
+                "sensor_mount.xyz_m".into(),
+                format!("each offset must be a finite number of metres within 10 m, got {v}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl WheelParams {
+    /// The `[wheels]` table: a roller angle between 0 and 1.4 rad, positive traction and slip
+    /// scale, a non-negative rolling resistance and, if given, a positive radius; on error
+    /// returns (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        if !(self.roller_angle_rad.is_finite()
+            && self.roller_angle_rad > 0.0
+            && self.roller_angle_rad < 1.4)
+        {
+            return Err((
+                "wheels.roller_angle_rad".into(),
+                format!(
+                    "must lie between 0 and 1.4 rad (80 degrees), got {}",
+                    self.roller_angle_rad
+                ),
+            ));
+        }
+        positive("wheels.mu_traction", self.mu_traction)?;
+        positive(
+            "wheels.slip_velocity_scale_mps",
+            self.slip_velocity_scale_mps,
+        )?;
+        if !(self.rolling_resistance.is_finite() && self.rolling_resistance >= 0.0) {
+            return Err((
+                "wheels.rolling_resistance".into(),
+                format!(
+                    "must be a non-negative number, got {}",
+                    self.rolling_resistance
+                ),
+            ));
+        }
+        if let Some(r) = self.radius_m {
+            positive("wheels.radius_m", r)?;
+        }
+        Ok(())
+    }
+}
+
+impl MotorParams {
+    /// The `[motor]` table: positive lag, top speed (at most [`MAX_WHEEL_SPEED_RAD_S`]) and
+    /// mismatch, a wheel spread of at most [`MAX_WHEEL_SPREAD`], a PWM range of 1 to 65535 and
+    /// a dead band below it; on error returns (field, problem).
+    fn validate(&self) -> Result<(), (String, String)> {
+        positive("motor.tau_s", self.tau_s)?;
+        positive("motor.max_wheel_speed_rad_s", self.max_wheel_speed_rad_s)?;
+        if self.max_wheel_speed_rad_s > MAX_WHEEL_SPEED_RAD_S {
+            return Err((
+                "motor.max_wheel_speed_rad_s".into(),
+                format!(
+                    "{} rad/s is beyond any motor (at most {MAX_WHEEL_SPEED_RAD_S} rad/s, about 95 000 rpm)",
+                    self.max_wheel_speed_rad_s
+                ),
+            ));
+        }
+        positive("motor.mismatch", self.mismatch)?;
+        if !(self.wheel_spread.is_finite() && (0.0..=MAX_WHEEL_SPREAD).contains(&self.wheel_spread))
+        {
+            return Err((
+                "motor.wheel_spread".into(),
+                format!(
+                    "must be between 0 and {MAX_WHEEL_SPREAD} (a standard deviation around 1), got {}",
+                    self.wheel_spread
+                ),
+            ));
+        }
+        if self.pwm_max <= 0 || self.pwm_max > 65_535 {
+            return Err((
+                "motor.pwm_max".into(),
+                format!("must be between 1 and 65535, got {}", self.pwm_max),
+            ));
+        }
+        if self.deadband_pwm < 0 || self.deadband_pwm >= self.pwm_max {
+            return Err((
+                "motor.deadband_pwm".into(),
+                format!(
+                    "must be between 0 and motor.pwm_max - 1 ({}), got {}",
+                    self.pwm_max - 1,
+                    self.deadband_pwm
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `v`, the robot TOML's `field`, is a finite positive number; on error returns (field,
+/// problem).
+fn positive(field: &str, v: f64) -> Result<(), (String, String)> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err((
+            field.to_string(),
+            format!("must be a positive number, got {v}"),
+        ))
     }
 }
 
