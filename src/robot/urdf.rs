@@ -318,12 +318,87 @@ pub(crate) fn expanded_name(path: &Path) -> std::path::PathBuf {
 }
 
 /// Builds the planar geometry from URDF text. `path` names the file in errors.
+///
+/// Structure before parameters: the links, the joint tree, the chassis and the wheel joints
+/// first, so the first message is the real blocker; then the masses and inertias, the wheels'
+/// positions and radii, the sensor and the footprint.
 pub fn geometry_from_urdf(
     text: &str,
     path: &Path,
     params: &RobotParams,
     params_path: &Path,
 ) -> Result<RobotGeometry, RobotError> {
+    let inputs = Inputs {
+        params,
+        urdf_path: path,
+        params_path,
+    };
+    let urdf = parse_urdf(text, path)?;
+    let tree = LinkTree::index(&urdf, &inputs)?;
+    let root = tree.root(&inputs)?;
+    let chassis = chassis_link(&tree, root, &inputs)?;
+    let view = ChassisView::place_links(tree, chassis, &inputs)?;
+    let wheel_joints = wheel_joints(&urdf, &inputs)?;
+    let inertials = sum_inertials(&view, &inputs)?;
+    let mut notes = Vec::new();
+    let (mass_kg, com) = mass_and_centre(&inertials, &inputs, &mut notes)?;
+    let inertia_kgm2 = yaw_inertia(&inertials, &com, &inputs)?;
+    let wheels = wheels_from_joints(&wheel_joints, &view, &inputs)?;
+    let sensor_m = sensor_position(&view, &inputs)?;
+    let wheel_radii = wheel_radius_by_link(&wheel_joints, &wheels);
+    let footprint_m = footprint_from_collisions(&view, &wheel_radii, &inputs, &mut notes)?;
+    Ok(RobotGeometry {
+        name: urdf.name.clone(),
+        chassis_link: chassis.to_string(),
+        mass_kg,
+        inertia_kgm2,
+        com_m: [com.x, com.y],
+        footprint_m,
+        wheels,
+        sensor_m,
+        notes,
+    })
+}
+
+/// What [`geometry_from_urdf`] is given besides the URDF's text: the robot TOML's parameters,
+/// and the two files, which its messages name.
+struct Inputs<'a> {
+    params: &'a RobotParams,
+    urdf_path: &'a Path,
+    params_path: &'a Path,
+}
+
+impl Inputs<'_> {
+    /// The URDF parses but `element` of it is inconsistent.
+    fn urdf_invalid(&self, element: String, problem: String) -> RobotError {
+        RobotError::UrdfInvalid {
+            path: self.urdf_path.to_path_buf(),
+            element,
+            problem,
+        }
+    }
+
+    /// The URDF lacks what a Mecanum robot needs.
+    fn not_mecanum(&self, missing: String) -> RobotError {
+        RobotError::NotMecanum {
+            path: self.urdf_path.to_path_buf(),
+            missing,
+        }
+    }
+
+    /// The robot TOML's `field` is wrong (out of range, or naming what the URDF lacks).
+    fn toml_invalid(&self, field: String, problem: String) -> RobotError {
+        RobotError::Invalid {
+            path: self.params_path.to_path_buf(),
+            field,
+            problem,
+        }
+    }
+}
+
+/// Parses the URDF text, first refusing xacro markup (naming the file its expansion would go
+/// to) and nesting deeper than [`MAX_XML_DEPTH`].
+fn parse_urdf(text: &str, path: &Path) -> Result<urdf_rs::Robot, RobotError> {
     if let Some((line, excerpt)) = xacro_markup(text) {
         return Err(RobotError::Xacro {
             path: path.to_path_buf(),
@@ -336,211 +411,287 @@ pub fn geometry_from_urdf(
         path: path.to_path_buf(),
         message,
     })?;
-    let urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
+    urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
         path: path.to_path_buf(),
         message: crate::util::shorten_lines(&e.to_string()),
-    })?;
-    let invalid = |element: String, problem: String| RobotError::UrdfInvalid {
-        path: path.to_path_buf(),
-        element,
-        problem,
-    };
-    let not_mecanum = |missing: String| RobotError::NotMecanum {
-        path: path.to_path_buf(),
-        missing,
-    };
+    })
+}
 
-    if urdf.links.is_empty() {
-        return Err(not_mecanum("the URDF has no <link>: no chassis".into()));
-    }
-    let mut links = BTreeMap::new();
-    for link in &urdf.links {
-        if links.insert(link.name.as_str(), link).is_some() {
-            return Err(invalid(
-                format!("link `{}`", crate::util::excerpt(&link.name)),
-                "is defined twice".into(),
-            ));
+/// The URDF's `<link>`s by name, and its joint tree: for each link, the `<joint>` whose child
+/// it is.
+struct LinkTree<'u> {
+    links: BTreeMap<&'u str, &'u urdf_rs::Link>,
+    parent_joint: BTreeMap<&'u str, &'u urdf_rs::Joint>,
+}
+
+impl<'u> LinkTree<'u> {
+    /// Indexes the `<link>`s (at least one, no name twice) and the `<joint>`s, in any order:
+    /// each joins two defined links with a finite `<origin>`, and no link is the child of two.
+    fn index(urdf: &'u urdf_rs::Robot, inputs: &Inputs) -> Result<Self, RobotError> {
+        if urdf.links.is_empty() {
+            return Err(inputs.not_mecanum("the URDF has no <link>: no chassis".into()));
         }
-    }
-    // The joint tree, in any order.
-    let mut parent_joint: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
-    for joint in &urdf.joints {
-        for end in [&joint.parent.link, &joint.child.link] {
-            if !links.contains_key(end.as_str()) {
-                return Err(invalid(
-                    format!("joint `{}`", crate::util::excerpt(&joint.name)),
-                    format!("refers to link `{end}`, which the URDF does not define"),
+        let mut links = BTreeMap::new();
+        for link in &urdf.links {
+            if links.insert(link.name.as_str(), link).is_some() {
+                return Err(inputs.urdf_invalid(
+                    format!("link `{}`", crate::util::excerpt(&link.name)),
+                    "is defined twice".into(),
                 ));
             }
         }
-        if !finite_pose(&joint.origin) {
-            return Err(invalid(
-                format!("joint `{}` origin", crate::util::excerpt(&joint.name)),
-                "must hold finite numbers".into(),
-            ));
+        let mut parent_joint: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
+        for joint in &urdf.joints {
+            for end in [&joint.parent.link, &joint.child.link] {
+                if !links.contains_key(end.as_str()) {
+                    return Err(inputs.urdf_invalid(
+                        format!("joint `{}`", crate::util::excerpt(&joint.name)),
+                        format!("refers to link `{end}`, which the URDF does not define"),
+                    ));
+                }
+            }
+            if !finite_pose(&joint.origin) {
+                return Err(inputs.urdf_invalid(
+                    format!("joint `{}` origin", crate::util::excerpt(&joint.name)),
+                    "must hold finite numbers".into(),
+                ));
+            }
+            if parent_joint
+                .insert(joint.child.link.as_str(), joint)
+                .is_some()
+            {
+                return Err(inputs.urdf_invalid(
+                    format!("link `{}`", joint.child.link),
+                    "is the child of two joints".into(),
+                ));
+            }
         }
-        if parent_joint
-            .insert(joint.child.link.as_str(), joint)
-            .is_some()
-        {
-            return Err(invalid(
-                format!("link `{}`", joint.child.link),
-                "is the child of two joints".into(),
-            ));
-        }
+        Ok(LinkTree {
+            links,
+            parent_joint,
+        })
     }
-    let roots: Vec<&str> = links
-        .keys()
-        .copied()
-        .filter(|l| !parent_joint.contains_key(l))
-        .collect();
-    let root = match roots.as_slice() {
-        [one] => *one,
-        [] => {
-            return Err(not_mecanum(
+
+    /// The tree's root: the one link that is no joint's `<child>`.
+    fn root(&self, inputs: &Inputs) -> Result<&'u str, RobotError> {
+        let roots: Vec<&str> = self
+            .links
+            .keys()
+            .copied()
+            .filter(|l| !self.parent_joint.contains_key(l))
+            .collect();
+        match roots.as_slice() {
+            [one] => Ok(*one),
+            [] => Err(inputs.not_mecanum(
                 "the joints form a loop (every link is some joint's child): no root link to serve as the chassis; in the URDF, make the chassis link no joint's <child>".into(),
-            ));
-        }
-        many => {
-            return Err(not_mecanum(format!(
+            )),
+            many => Err(inputs.not_mecanum(format!(
                 "the links form {} separate trees (roots {}): no single chassis; in the URDF, join each extra root to the chassis with a fixed joint (<joint type=\"fixed\"> with <parent link=\"CHASSIS\"/> and <child link=\"ROOT\"/>)",
                 many.len(),
                 many.join(", ")
-            )));
+            ))),
         }
-    };
-    let chassis = match &params.chassis_link {
-        Some(name) => {
-            if !links.contains_key(name.as_str()) {
-                return Err(RobotError::Invalid {
-                    path: params_path.to_path_buf(),
-                    field: "chassis_link".into(),
-                    problem: format!(
-                        "{} has no link `{name}`; write one of its links (the root is `{root}`): {}",
-                        path.display(),
-                        link_names(&links)
-                    ),
-                });
-            }
-            name.as_str()
-        }
-        None => root,
-    };
-
-    // Pose of every link relative to the root (zero joint positions).
-    let mut to_root: BTreeMap<&str, Isometry3<f64>> = BTreeMap::new();
-    for &name in links.keys() {
-        let mut chain = Vec::new();
-        let mut cur = name;
-        while let Some(j) = parent_joint.get(cur) {
-            chain.push(*j);
-            cur = j.parent.link.as_str();
-            if chain.len() > links.len() {
-                return Err(not_mecanum("the joints form a loop".into()));
-            }
-        }
-        let mut pose = Isometry3::identity();
-        for j in chain.iter().rev() {
-            pose *= pose_of(&j.origin);
-        }
-        to_root.insert(name, pose);
     }
-    let root_to_chassis = to_root[chassis].inverse();
-    let in_chassis = |link: &str| root_to_chassis * to_root[link];
+}
 
-    // Structure before parameters: the wheel joints first, so the first message is the real
-    // blocker, then the masses and inertias.
-    // Wheels: the continuous joints (or the ones the TOML names).
+/// The chassis link: the one the robot TOML's `chassis_link` names (a link of the URDF), or
+/// else the tree's root.
+fn chassis_link<'u>(
+    tree: &LinkTree<'u>,
+    root: &'u str,
+    inputs: &Inputs,
+) -> Result<&'u str, RobotError> {
+    let Some(name) = &inputs.params.chassis_link else {
+        return Ok(root);
+    };
+    match tree.links.get_key_value(name.as_str()) {
+        Some((&link, _)) => Ok(link),
+        None => Err(inputs.toml_invalid(
+            "chassis_link".into(),
+            format!(
+                "{} has no link `{name}`; write one of its links (the root is `{root}`): {}",
+                inputs.urdf_path.display(),
+                link_names(&tree.links)
+            ),
+        )),
+    }
+}
+
+/// The URDF's links seen from the chassis: each link by name, and its pose in the chassis
+/// frame at zero joint positions.
+struct ChassisView<'u> {
+    chassis: &'u str,
+    links: BTreeMap<&'u str, &'u urdf_rs::Link>,
+    poses: BTreeMap<&'u str, Isometry3<f64>>,
+}
+
+impl<'u> ChassisView<'u> {
+    /// Places every link of `tree` in the frame of `chassis`, chaining the joints' `<origin>`s
+    /// from the root (a chain longer than the tree is a loop of joints).
+    fn place_links(
+        tree: LinkTree<'u>,
+        chassis: &'u str,
+        inputs: &Inputs,
+    ) -> Result<Self, RobotError> {
+        let mut to_root: BTreeMap<&str, Isometry3<f64>> = BTreeMap::new();
+        for &name in tree.links.keys() {
+            let mut chain = Vec::new();
+            let mut cur = name;
+            while let Some(j) = tree.parent_joint.get(cur) {
+                chain.push(*j);
+                cur = j.parent.link.as_str();
+                if chain.len() > tree.links.len() {
+                    return Err(inputs.not_mecanum("the joints form a loop".into()));
+                }
+            }
+            let mut pose = Isometry3::identity();
+            for j in chain.iter().rev() {
+                pose *= pose_of(&j.origin);
+            }
+            to_root.insert(name, pose);
+        }
+        let root_to_chassis = to_root[chassis].inverse();
+        let poses = to_root
+            .into_iter()
+            .map(|(name, pose)| (name, root_to_chassis * pose))
+            .collect();
+        Ok(ChassisView {
+            chassis,
+            links: tree.links,
+            poses,
+        })
+    }
+
+    /// The pose of `link` in the chassis frame.
+    fn pose(&self, link: &str) -> Isometry3<f64> {
+        self.poses[link]
+    }
+}
+
+/// The four wheel joints, FL, FR, RL, RR when the robot TOML's `wheel_joints` names them, or
+/// else the URDF's continuous joints (in the URDF's order).
+fn wheel_joints<'u>(
+    urdf: &'u urdf_rs::Robot,
+    inputs: &Inputs,
+) -> Result<Vec<&'u urdf_rs::Joint>, RobotError> {
+    match &inputs.params.wheel_joints {
+        Some(names) => named_wheel_joints(urdf, names, inputs),
+        None => continuous_wheel_joints(urdf, inputs),
+    }
+}
+
+/// The `<joint>`s the robot TOML's `wheel_joints` names: four, each a turning joint (continuous
+/// or revolute) of the URDF.
+fn named_wheel_joints<'u>(
+    urdf: &'u urdf_rs::Robot,
+    names: &[String],
+    inputs: &Inputs,
+) -> Result<Vec<&'u urdf_rs::Joint>, RobotError> {
+    if names.len() != 4 {
+        return Err(inputs.toml_invalid(
+            "wheel_joints".into(),
+            format!(
+                "names {} joints; a Mecanum robot has four (FL, FR, RL, RR)",
+                names.len()
+            ),
+        ));
+    }
+    let mut out = Vec::new();
+    for n in names {
+        match urdf.joints.iter().find(|j| &j.name == n) {
+            Some(j)
+                if !matches!(
+                    j.joint_type,
+                    urdf_rs::JointType::Continuous | urdf_rs::JointType::Revolute
+                ) =>
+            {
+                return Err(inputs.toml_invalid(
+                    "wheel_joints".into(),
+                    format!(
+                        "joint `{n}` of {} is of type {:?}: a wheel turns (continuous or revolute)",
+                        inputs.urdf_path.display(),
+                        j.joint_type
+                    ),
+                ));
+            }
+            Some(j) => out.push(j),
+            None => {
+                return Err(inputs.toml_invalid(
+                    "wheel_joints".into(),
+                    format!(
+                        "{} has no joint `{n}`; its turning joints are: {}",
+                        inputs.urdf_path.display(),
+                        turning_joint_names(urdf)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The URDF's `<joint type="continuous">`s, which must be exactly four when the robot TOML
+/// names no wheel joints.
+fn continuous_wheel_joints<'u>(
+    urdf: &'u urdf_rs::Robot,
+    inputs: &Inputs,
+) -> Result<Vec<&'u urdf_rs::Joint>, RobotError> {
     let continuous: Vec<&urdf_rs::Joint> = urdf
         .joints
         .iter()
         .filter(|j| j.joint_type == urdf_rs::JointType::Continuous)
         .collect();
-    let wheel_joints: Vec<&urdf_rs::Joint> = match &params.wheel_joints {
-        Some(names) => {
-            if names.len() != 4 {
-                return Err(RobotError::Invalid {
-                    path: params_path.to_path_buf(),
-                    field: "wheel_joints".into(),
-                    problem: format!(
-                        "names {} joints; a Mecanum robot has four (FL, FR, RL, RR)",
-                        names.len()
-                    ),
-                });
+    if continuous.len() != 4 {
+        let names: Vec<&str> = continuous.iter().map(|j| j.name.as_str()).collect();
+        return Err(inputs.not_mecanum(format!(
+            "found {} wheel joint(s) of type \"continuous\"{}; a Mecanum robot needs exactly four{}",
+            continuous.len(),
+            if names.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", names.join(", "))
+            },
+            if continuous.len() > 4 {
+                " (name them in `wheel_joints` in the robot TOML)"
+            } else {
+                ""
             }
-            let mut out = Vec::new();
-            for n in names {
-                match urdf.joints.iter().find(|j| &j.name == n) {
-                    Some(j)
-                        if !matches!(
-                            j.joint_type,
-                            urdf_rs::JointType::Continuous | urdf_rs::JointType::Revolute
-                        ) =>
-                    {
-                        return Err(RobotError::Invalid {
-                            path: params_path.to_path_buf(),
-                            field: "wheel_joints".into(),
-                            problem: format!(
-                                "joint `{n}` of {} is of type {:?}: a wheel turns (continuous or revolute)",
-                                path.display(),
-                                j.joint_type
-                            ),
-                        });
-                    }
-                    Some(j) => out.push(j),
-                    None => {
-                        return Err(RobotError::Invalid {
-                            path: params_path.to_path_buf(),
-                            field: "wheel_joints".into(),
-                            problem: format!(
-                                "{} has no joint `{n}`; its turning joints are: {}",
-                                path.display(),
-                                turning_joint_names(&urdf)
-                            ),
-                        });
-                    }
-                }
-            }
-            out
-        }
-        None => {
-            if continuous.len() != 4 {
-                let names: Vec<&str> = continuous.iter().map(|j| j.name.as_str()).collect();
-                return Err(not_mecanum(format!(
-                    "found {} wheel joint(s) of type \"continuous\"{}; a Mecanum robot needs exactly four{}",
-                    continuous.len(),
-                    if names.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" ({})", names.join(", "))
-                    },
-                    if continuous.len() > 4 {
-                        " (name them in `wheel_joints` in the robot TOML)"
-                    } else {
-                        ""
-                    }
-                )));
-            }
-            continuous
-        }
+        )));
+    }
+    Ok(continuous)
+}
+
+/// The links' `<inertial>`s in the chassis frame, summed over the links with a mass.
+struct Inertials {
+    /// Total mass, kg.
+    mass_kg: f64,
+    /// Sum of mass times centre, kg m.
+    moment: Vector3<f64>,
+    /// Each link's mass, centre and inertia tensor (turned into the chassis frame).
+    parts: Vec<(f64, Point3<f64>, Matrix3<f64>)>,
+}
+
+/// Sums every link's `<inertial>` (finite numbers and a mass of at least zero) in the chassis
+/// frame.
+fn sum_inertials(view: &ChassisView, inputs: &Inputs) -> Result<Inertials, RobotError> {
+    let mut sum = Inertials {
+        mass_kg: 0.0,
+        moment: Vector3::zeros(),
+        parts: Vec::new(),
     };
-    // Mass, centre of mass and yaw inertia of the whole robot.
-    let mut mass = 0.0;
-    let mut moment = Vector3::zeros();
-    let mut parts: Vec<(f64, Point3<f64>, Matrix3<f64>)> = Vec::new();
-    for (&name, link) in &links {
+    for (&name, link) in &view.links {
         let inertial = &link.inertial;
         let m = inertial.mass.value;
         let i = &inertial.inertia;
         let numbers = [m, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
         if numbers.iter().any(|v| !v.is_finite()) || !finite_pose(&inertial.origin) {
-            return Err(invalid(
+            return Err(inputs.urdf_invalid(
                 format!("link `{}` <inertial>", crate::util::excerpt(name)),
                 "must hold finite numbers".into(),
             ));
         }
         if m < 0.0 {
-            return Err(invalid(
+            return Err(inputs.urdf_invalid(
                 format!("link `{}` <mass>", crate::util::excerpt(name)),
                 format!("must not be negative, got {m}"),
             ));
@@ -548,27 +699,34 @@ pub fn geometry_from_urdf(
         if m == 0.0 {
             continue;
         }
-        let pose = in_chassis(name) * pose_of(&inertial.origin);
+        let pose = view.pose(name) * pose_of(&inertial.origin);
         let c = pose * Point3::origin();
         let local = Matrix3::new(
             i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
         );
         let r = pose.rotation.to_rotation_matrix();
         let rotated = r.matrix() * local * r.matrix().transpose();
-        mass += m;
-        moment += m * c.coords;
-        parts.push((m, c, rotated));
+        sum.mass_kg += m;
+        sum.moment += m * c.coords;
+        sum.parts.push((m, c, rotated));
     }
-    let mut notes = Vec::new();
-    let (mass_kg, com) = if let Some(m) = params.mass_kg {
+    Ok(sum)
+}
+
+/// The robot's mass and centre of mass: the robot TOML's `mass_kg` (noted) with the URDF's
+/// centre of mass, or else the URDF's `<inertial>` masses.
+fn mass_and_centre(
+    inertials: &Inertials,
+    inputs: &Inputs,
+    notes: &mut Vec<String>,
+) -> Result<(f64, Vector3<f64>), RobotError> {
+    let (mass, moment) = (inertials.mass_kg, inertials.moment);
+    if let Some(m) = inputs.params.mass_kg {
         if !(m.is_finite() && m > 0.0 && m <= MAX_ROBOT_MASS_KG) {
-            return Err(RobotError::Invalid {
-                path: params_path.to_path_buf(),
-                field: "mass_kg".into(),
-                problem: format!(
-                    "must be a positive number of at most {MAX_ROBOT_MASS_KG} kg, got {m}"
-                ),
-            });
+            return Err(inputs.toml_invalid(
+                "mass_kg".into(),
+                format!("must be a positive number of at most {MAX_ROBOT_MASS_KG} kg, got {m}"),
+            ));
         }
         notes.push(format!("mass {m} kg from the robot TOML (URDF: {mass} kg)"));
         let com = if mass > 0.0 {
@@ -576,70 +734,65 @@ pub fn geometry_from_urdf(
         } else {
             Vector3::zeros()
         };
-        (m, com)
+        Ok((m, com))
     } else if mass > 0.0 {
-        (mass, moment / mass)
+        Ok((mass, moment / mass))
     } else {
-        return Err(not_mecanum(
+        Err(inputs.not_mecanum(
             "no link has an <inertial> mass (or set `mass_kg` and `inertia_kgm2` in the robot TOML)"
                 .into(),
-        ));
-    };
-    let inertia_kgm2 = if let Some(iz) = params.inertia_kgm2 {
+        ))
+    }
+}
+
+/// The yaw inertia about the centre of mass `com`: the robot TOML's `inertia_kgm2`, or else
+/// the links' `<inertia>` moved to `com` (parallel axes).
+fn yaw_inertia(
+    inertials: &Inertials,
+    com: &Vector3<f64>,
+    inputs: &Inputs,
+) -> Result<f64, RobotError> {
+    if let Some(iz) = inputs.params.inertia_kgm2 {
         if !(iz.is_finite() && iz > 0.0 && iz <= MAX_ROBOT_MASS_KG) {
-            return Err(RobotError::Invalid {
-                path: params_path.to_path_buf(),
-                field: "inertia_kgm2".into(),
-                problem: format!(
+            return Err(inputs.toml_invalid(
+                "inertia_kgm2".into(),
+                format!(
                     "must be a positive number of at most {MAX_ROBOT_MASS_KG} kg m^2, got {iz}"
                 ),
-            });
-        }
-        iz
-    } else {
-        let iz: f64 = parts
-            .iter()
-            .map(|(m, c, i)| i[(2, 2)] + m * ((c.x - com.x).powi(2) + (c.y - com.y).powi(2)))
-            .sum();
-        if iz.is_nan() || iz <= 0.0 {
-            return Err(not_mecanum(
-                "the links' <inertia> give no yaw inertia (or set `inertia_kgm2` in the robot TOML)"
-                    .into(),
             ));
         }
-        iz
-    };
-
-    let mut wheels = Vec::new();
-    for j in &wheel_joints {
-        let link = links[j.child.link.as_str()];
-        let p = in_chassis(&link.name) * Point3::origin();
-        let radius = match params.wheels.radius_m {
-            Some(r) => r,
-            None => wheel_radius(link).ok_or_else(|| {
-                not_mecanum(format!(
-                    "wheel link `{}` has no cylinder or sphere to give its radius (set `wheels.radius_m` in the robot TOML)",
-                    link.name
-                ))
-            })?,
-        };
-        if !(radius.is_finite() && radius > 0.0) {
-            return Err(invalid(
-                format!("wheel link `{}` radius", crate::util::excerpt(&link.name)),
-                format!("must be a positive number, got {radius}"),
-            ));
-        }
-        wheels.push(WheelGeometry {
-            joint: j.name.clone(),
-            x_m: p.x,
-            y_m: p.y,
-            radius_m: radius,
-        });
+        return Ok(iz);
     }
-    let wheels = if params.wheel_joints.is_some() {
+    let iz: f64 = inertials
+        .parts
+        .iter()
+        .map(|(m, c, i)| i[(2, 2)] + m * ((c.x - com.x).powi(2) + (c.y - com.y).powi(2)))
+        .sum();
+    if iz.is_nan() || iz <= 0.0 {
+        return Err(inputs.not_mecanum(
+            "the links' <inertia> give no yaw inertia (or set `inertia_kgm2` in the robot TOML)"
+                .into(),
+        ));
+    }
+    Ok(iz)
+}
+
+/// The four wheels, FL, FR, RL, RR: each wheel joint's child link placed in the chassis frame
+/// with its radius, then sorted by position (unless the robot TOML named them in order); no
+/// two may sit at one place.
+fn wheels_from_joints(
+    wheel_joints: &[&urdf_rs::Joint],
+    view: &ChassisView,
+    inputs: &Inputs,
+) -> Result<[WheelGeometry; 4], RobotError> {
+    let mut wheels = Vec::new();
+    for j in wheel_joints {
+        wheels.push(wheel_from_joint(j, view, inputs)?);
+    }
+    let wheels = if inputs.params.wheel_joints.is_some() {
         wheels
     } else {
-        order_wheels(wheels).map_err(not_mecanum)?
+        order_wheels(wheels).map_err(|missing| inputs.not_mecanum(missing))?
     };
     let wheels: [WheelGeometry; 4] = wheels.try_into().expect("four wheels");
     for w in &wheels {
@@ -649,14 +802,51 @@ pub fn geometry_from_urdf(
             .count()
             > 1
         {
-            return Err(not_mecanum(format!(
+            return Err(inputs.not_mecanum(format!(
                 "two wheels share the position ({:.3}, {:.3}) in the chassis frame: give each wheel joint its own <origin xyz> in the URDF, or name the four wheels in `wheel_joints` in the robot TOML",
                 w.x_m, w.y_m
             )));
         }
     }
+    Ok(wheels)
+}
 
-    // The sensor: a link of its own, or a mount on a link (the TOML's `[sensor_mount]`).
+/// One wheel: the origin of the joint's child link in the chassis frame, and its radius (the
+/// robot TOML's `wheels.radius_m`, or the link's cylinder or sphere).
+fn wheel_from_joint(
+    joint: &urdf_rs::Joint,
+    view: &ChassisView,
+    inputs: &Inputs,
+) -> Result<WheelGeometry, RobotError> {
+    let link = view.links[joint.child.link.as_str()];
+    let p = view.pose(&link.name) * Point3::origin();
+    let radius = match inputs.params.wheels.radius_m {
+        Some(r) => r,
+        None => wheel_radius(link).ok_or_else(|| {
+            inputs.not_mecanum(format!(
+                "wheel link `{}` has no cylinder or sphere to give its radius (set `wheels.radius_m` in the robot TOML)",
+                link.name
+            ))
+        })?,
+    };
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(inputs.urdf_invalid(
+            format!("wheel link `{}` radius", crate::util::excerpt(&link.name)),
+            format!("must be a positive number, got {radius}"),
+        ));
+    }
+    Ok(WheelGeometry {
+        joint: joint.name.clone(),
+        x_m: p.x,
+        y_m: p.y,
+        radius_m: radius,
+    })
+}
+
+/// The sensor inlet in the chassis frame: a link of its own (the robot TOML's `sensor_link`),
+/// or a mount on a link (its `[sensor_mount]`).
+fn sensor_position(view: &ChassisView, inputs: &Inputs) -> Result<[f64; 2], RobotError> {
+    let params = inputs.params;
     let (sensor_link, offset) = match &params.sensor_mount {
         Some(m) => (
             m.link.as_str(),
@@ -664,9 +854,9 @@ pub fn geometry_from_urdf(
         ),
         None => (params.sensor_link.as_str(), Point3::origin()),
     };
-    if !links.contains_key(sensor_link) {
-        let names = links.keys().copied().collect::<Vec<_>>().join(", ");
-        return Err(not_mecanum(match &params.sensor_mount {
+    if !view.links.contains_key(sensor_link) {
+        let names = link_names(&view.links);
+        return Err(inputs.not_mecanum(match &params.sensor_mount {
             Some(_) => format!(
                 "no link named `{sensor_link}` for `[sensor_mount] link` in the robot TOML; write one of the URDF's links there, `link = \"LINK\"` (links: {names})"
             ),
@@ -675,10 +865,17 @@ pub fn geometry_from_urdf(
             ),
         }));
     }
-    let s = in_chassis(sensor_link) * offset;
+    let s = view.pose(sensor_link) * offset;
+    Ok([s.x, s.y])
+}
 
-    // Footprint: every collision shape, projected on the floor.
-    let wheel_radius_of: BTreeMap<&str, f64> = wheel_joints
+/// Each wheel link's radius, by link name (a mesh wheel without `<inertial>` stands in as a
+/// disc of it).
+fn wheel_radius_by_link<'u>(
+    wheel_joints: &[&'u urdf_rs::Joint],
+    wheels: &[WheelGeometry; 4],
+) -> BTreeMap<&'u str, f64> {
+    wheel_joints
         .iter()
         .map(|j| {
             let w = wheels
@@ -687,12 +884,43 @@ pub fn geometry_from_urdf(
                 .expect("a wheel per joint");
             (j.child.link.as_str(), w.radius_m)
         })
-        .collect();
+        .collect()
+}
+
+/// The footprint: the floor-plane convex hull of every `<collision>` shape, or of the chassis
+/// `<inertial>` box when the URDF has none; it must have an area.
+fn footprint_from_collisions(
+    view: &ChassisView,
+    wheel_radii: &BTreeMap<&str, f64>,
+    inputs: &Inputs,
+    notes: &mut Vec<String>,
+) -> Result<Vec<[f64; 2]>, RobotError> {
+    let mut pts = collision_points(view, wheel_radii, inputs, notes)?;
+    if pts.is_empty() {
+        pts = chassis_inertial_points(view, inputs, notes)?;
+    }
+    let footprint = convex_hull(pts);
+    if footprint.len() < 3 {
+        return Err(inputs.not_mecanum(
+            "the collision shapes have no area on the floor (all on a line or a point, seen from above): give the chassis a <collision> box in the URDF, or state a mesh's box with `mesh_box.LINK = [x, y, z]` in the robot TOML".into(),
+        ));
+    }
+    Ok(footprint)
+}
+
+/// Every link's `<collision>` shapes (finite origin, positive sizes) projected on the floor in
+/// the chassis frame; a mesh stands in as a box ([`mesh_stand_in_box`]).
+fn collision_points(
+    view: &ChassisView,
+    wheel_radii: &BTreeMap<&str, f64>,
+    inputs: &Inputs,
+    notes: &mut Vec<String>,
+) -> Result<Vec<[f64; 2]>, RobotError> {
     let mut pts: Vec<[f64; 2]> = Vec::new();
-    for (&name, link) in &links {
+    for (&name, link) in &view.links {
         for (k, col) in link.collision.iter().enumerate() {
             if !finite_pose(&col.origin) {
-                return Err(invalid(
+                return Err(inputs.urdf_invalid(
                     format!(
                         "link `{}` <collision> {k} origin",
                         crate::util::excerpt(name)
@@ -701,92 +929,95 @@ pub fn geometry_from_urdf(
                 ));
             }
             geometry_numbers_ok(&col.geometry).map_err(|p| {
-                invalid(
+                inputs.urdf_invalid(
                     format!("link `{}` <collision> {k}", crate::util::excerpt(name)),
                     p,
                 )
             })?;
             let local = match primitive_points(&col.geometry) {
                 Some(p) => p,
-                None => {
-                    let size = match params.mesh_box.get(name) {
-                        Some(size) => {
-                            notes.push(format!(
-                                "link `{name}`: mesh replaced by the stated box {size:?} m"
-                            ));
-                            *size
-                        }
-                        None => match inertial_box(&link.inertial).or_else(|| {
-                            // A mesh wheel without inertia: a disc of its radius, as wide as it.
-                            wheel_radius_of.get(name).map(|r| [2.0 * r, *r, 2.0 * r])
-                        }) {
-                            Some(size) => {
-                                notes.push(format!(
-                                    "link `{name}`: mesh replaced by the box of its <inertial> (or wheel radius), {:.3} x {:.3} x {:.3} m",
-                                    size[0], size[1], size[2]
-                                ));
-                                size
-                            }
-                            None => {
-                                return Err(not_mecanum(format!(
-                                    "link `{name}` has a mesh collision and no usable <inertial>; state its box in the robot TOML as `mesh_box.{name} = [x, y, z]`"
-                                )));
-                            }
-                        },
-                    };
-                    if size.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                        return Err(RobotError::Invalid {
-                            path: params_path.to_path_buf(),
-                            field: format!("mesh_box.{name}"),
-                            problem: format!("sizes must be positive numbers, got {size:?}"),
-                        });
-                    }
-                    box_points(size)
-                }
+                None => box_points(mesh_stand_in_box(name, link, wheel_radii, inputs, notes)?),
             };
-            let pose = in_chassis(name) * pose_of(&col.origin);
+            let pose = view.pose(name) * pose_of(&col.origin);
             pts.extend(local.iter().map(|p| {
                 let q = pose * p;
                 [q.x, q.y]
             }));
         }
     }
-    if pts.is_empty() {
-        // No collision shape at all: fall back to the chassis inertial box.
-        let link = links[chassis];
-        let size = inertial_box(&link.inertial).ok_or_else(|| {
-            not_mecanum(format!(
-                "no link has a <collision> shape, and the chassis `{chassis}` has no usable <inertial> to stand in for one: add a <collision> box to `{chassis}` in the URDF, or an <inertial> with its mass and inertia"
-            ))
-        })?;
-        notes.push(format!(
-            "no <collision> shapes: footprint from the chassis <inertial> box {:.3} x {:.3} m",
-            size[0], size[1]
+    Ok(pts)
+}
+
+/// The box (full sizes x, y, z, m) that stands in for link `name`'s mesh collision: the robot
+/// TOML's `mesh_box.NAME`, or else the box of the link's `<inertial>` or, for a wheel, a disc
+/// of its radius (noted either way).
+fn mesh_stand_in_box(
+    name: &str,
+    link: &urdf_rs::Link,
+    wheel_radii: &BTreeMap<&str, f64>,
+    inputs: &Inputs,
+    notes: &mut Vec<String>,
+) -> Result<[f64; 3], RobotError> {
+    let size = match inputs.params.mesh_box.get(name) {
+        Some(size) => {
+            notes.push(format!(
+                "link `{name}`: mesh replaced by the stated box {size:?} m"
+            ));
+            *size
+        }
+        None => match inertial_box(&link.inertial).or_else(|| {
+            // A mesh wheel without inertia: a disc of its radius, as wide as it.
+            wheel_radii.get(name).map(|r| [2.0 * r, *r, 2.0 * r])
+        }) {
+            Some(size) => {
+                notes.push(format!(
+                    "link `{name}`: mesh replaced by the box of its <inertial> (or wheel radius), {:.3} x {:.3} x {:.3} m",
+                    size[0], size[1], size[2]
+                ));
+                size
+            }
+            None => {
+                return Err(inputs.not_mecanum(format!(
+                    "link `{name}` has a mesh collision and no usable <inertial>; state its box in the robot TOML as `mesh_box.{name} = [x, y, z]`"
+                )));
+            }
+        },
+    };
+    if size.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(inputs.toml_invalid(
+            format!("mesh_box.{name}"),
+            format!("sizes must be positive numbers, got {size:?}"),
         ));
-        let pose = in_chassis(chassis) * pose_of(&link.inertial.origin);
-        pts.extend(box_points(size).iter().map(|p| {
+    }
+    Ok(size)
+}
+
+/// With no `<collision>` shape at all: the corners of the chassis `<inertial>` box on the floor
+/// (noted).
+fn chassis_inertial_points(
+    view: &ChassisView,
+    inputs: &Inputs,
+    notes: &mut Vec<String>,
+) -> Result<Vec<[f64; 2]>, RobotError> {
+    let chassis = view.chassis;
+    let link = view.links[chassis];
+    let size = inertial_box(&link.inertial).ok_or_else(|| {
+        inputs.not_mecanum(format!(
+            "no link has a <collision> shape, and the chassis `{chassis}` has no usable <inertial> to stand in for one: add a <collision> box to `{chassis}` in the URDF, or an <inertial> with its mass and inertia"
+        ))
+    })?;
+    notes.push(format!(
+        "no <collision> shapes: footprint from the chassis <inertial> box {:.3} x {:.3} m",
+        size[0], size[1]
+    ));
+    let pose = view.pose(chassis) * pose_of(&link.inertial.origin);
+    Ok(box_points(size)
+        .iter()
+        .map(|p| {
             let q = pose * p;
             [q.x, q.y]
-        }));
-    }
-    let footprint = convex_hull(pts);
-    if footprint.len() < 3 {
-        return Err(not_mecanum(
-            "the collision shapes have no area on the floor (all on a line or a point, seen from above): give the chassis a <collision> box in the URDF, or state a mesh's box with `mesh_box.LINK = [x, y, z]` in the robot TOML".into(),
-        ));
-    }
-
-    Ok(RobotGeometry {
-        name: urdf.name.clone(),
-        chassis_link: chassis.to_string(),
-        mass_kg,
-        inertia_kgm2,
-        com_m: [com.x, com.y],
-        footprint_m: footprint,
-        wheels,
-        sensor_m: [s.x, s.y],
-        notes,
-    })
+        })
+        .collect())
 }
 
 fn wheel_radius(link: &urdf_rs::Link) -> Option<f64> {
