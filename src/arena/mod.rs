@@ -267,6 +267,38 @@ pub struct Arena {
     pub origin: Option<PathBuf>,
 }
 
+/// An arena that passed [`Arena::validate`]: made only by [`ValidArena::load`] (a file, checked
+/// once as it is read) or [`ValidArena::new`] (an arena built or changed in code), and read-only
+/// after that, so whatever holds one (an experiment's setup, its trials) trusts it without
+/// checking it again. It reads as the [`Arena`] it holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidArena(Arena);
+
+impl ValidArena {
+    /// Reads, parses and validates an arena file ([`Arena::load`]).
+    pub fn load(path: impl AsRef<Path>) -> Result<ValidArena, ArenaError> {
+        Arena::load(path).map(ValidArena)
+    }
+
+    /// Validates an arena built or changed in code.
+    pub fn new(arena: Arena) -> Result<ValidArena, ArenaError> {
+        arena.validate()?;
+        Ok(ValidArena(arena))
+    }
+
+    /// The arena, to change (it must then pass [`ValidArena::new`] again).
+    pub fn into_inner(self) -> Arena {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidArena {
+    type Target = Arena;
+    fn deref(&self) -> &Arena {
+        &self.0
+    }
+}
+
 impl Arena {
     /// Reads, parses and validates an arena file.
     pub fn load(path: impl AsRef<Path>) -> Result<Arena, ArenaError> {

@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::arena::Arena;
+use crate::arena::{Arena, ValidArena};
 use std::sync::atomic::AtomicBool;
 
 use crate::controller::external::{
@@ -20,12 +20,10 @@ use crate::controller::external::{
 };
 use crate::controller::{Controller, GP_INPUTS};
 use crate::gp::GpModel;
-use crate::robot::Robot;
+use crate::robot::{Robot, ValidRobot};
 use crate::sensor::Mics5524Params;
 use crate::trial::{Observer, OdourField, PointAgent};
-use crate::trial::{
-    Sensing, TrialError, TrialOptions, run_point_trial_observed, run_trial_observed,
-};
+use crate::trial::{Sensing, TrialError, TrialOptions, run_valid_point_trial, run_valid_trial};
 use crate::util::InputFile;
 
 pub mod batch;
@@ -235,7 +233,7 @@ pub type SharedOdour = Arc<dyn OdourField + Send + Sync>;
 #[derive(Debug, Clone)]
 pub enum BodyChoice {
     /// The Mecanum robot (its URDF and TOML).
-    Robot(Box<Robot>),
+    Robot(Box<ValidRobot>),
     /// The moth-scale point agent: it senses with the arena's sensor model defaults
     /// ([`Mics5524Params::default`]) at its antennae.
     Point(PointAgent),
@@ -316,8 +314,8 @@ impl From<ControllerKind> for ControllerSpec {
 /// model and the odour.
 #[derive(Clone)]
 pub struct Setup {
-    /// The arena: geometry, plume, clocks and start poses.
-    pub arena: Arena,
+    /// The arena: geometry, plume, clocks and start poses, validated once when it was loaded.
+    pub arena: ValidArena,
     /// The body: the robot (footprint, wheels, motors, sensor and calibration) or the point
     /// agent.
     pub body: BodyChoice,
@@ -417,7 +415,7 @@ impl Setup {
     /// The robot, for a robot setup.
     pub fn robot(&self) -> Option<&Robot> {
         match &self.body {
-            BodyChoice::Robot(r) => Some(r),
+            BodyChoice::Robot(r) => Some(&***r),
             BodyChoice::Point(_) => None,
         }
     }
@@ -495,7 +493,7 @@ impl Setup {
         controller.set_trial_index(index);
         let result = match &self.body {
             BodyChoice::Robot(robot) => {
-                run_trial_observed(&self.arena, robot, controller, seeds, &options, observers)?
+                run_valid_trial(&self.arena, robot, controller, seeds, &options, observers)?
             }
             BodyChoice::Point(agent) => {
                 let sensor = Mics5524Params::default();
@@ -503,7 +501,7 @@ impl Setup {
                     Some(field) => Sensing::Field(field.as_ref()),
                     None => Sensing::Live(&sensor),
                 };
-                run_point_trial_observed(
+                run_valid_point_trial(
                     &self.arena,
                     agent,
                     sensing,
@@ -662,7 +660,7 @@ impl<'a> SetupBuilder<'a> {
                         path: m.clone(),
                     });
                 }
-                let arena = Arena::load(self.arena)?;
+                let arena = ValidArena::load(self.arena)?;
                 let model = match model {
                     Some(path) if kind.uses_model() => {
                         Some(load_model(&path, &arena, &self.body, self.sharing)?)
@@ -686,7 +684,7 @@ impl<'a> SetupBuilder<'a> {
                 }
                 spec.validate().map_err(SetupError::External)?;
                 let files = Files {
-                    arena: Arena::load(self.arena)?,
+                    arena: ValidArena::load(self.arena)?,
                     arena_path: self.arena,
                     body: self.body,
                     scale: self.scale,
@@ -708,7 +706,7 @@ impl<'a> SetupBuilder<'a> {
                     });
                 }
                 let files = Files {
-                    arena: Arena::load(self.arena)?,
+                    arena: ValidArena::load(self.arena)?,
                     arena_path: self.arena,
                     body: self.body,
                     scale: self.scale,
@@ -750,7 +748,7 @@ fn load_model(
 /// The files of a setup once the arena is loaded: the rest of the loading, shared by the
 /// built-in and the custom controllers.
 struct Files<'a> {
-    arena: Arena,
+    arena: ValidArena,
     arena_path: &'a Path,
     body: BodySpec<'a>,
     scale: Option<f64>,
@@ -766,7 +764,7 @@ impl Files<'_> {
     ) -> Result<Setup, SetupError> {
         let (body, default_scale, robot_urdf, robot_toml, agent) = match self.body {
             BodySpec::Robot(path) => {
-                let robot = Robot::load(path)?;
+                let robot = ValidRobot::load(path)?;
                 let scale = robot.params.displacement_scale;
                 let (urdf, toml) = (hash(&robot.urdf_path)?, hash(&robot.params_path)?);
                 (

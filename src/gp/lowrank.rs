@@ -29,8 +29,7 @@ use faer::linalg::evd::{self, ComputeEigenvectors};
 use faer::{Col, Mat, Par};
 
 use super::GpError;
-use super::kernel::{DIAGONAL_ALPHA, fill_train_matrix};
-use super::model::GpModel;
+use super::kernel::{DIAGONAL_ALPHA, Kernel, fill_train_matrix};
 
 /// Truncated eigen-decomposition of K for O(N m) variances with a guaranteed error bound.
 #[derive(Clone, Debug)]
@@ -74,9 +73,17 @@ pub const PROJECTION_FLOOR: f64 = 1e-6;
 struct Row([f32; BLOCK]);
 
 impl LowRankVariance {
-    /// Eigen-decomposes the model's K (O(N^3), once) and keeps the smallest rank whose bound on
-    /// the relative std error is at most `rel_tol`.
-    pub fn new(model: &GpModel, rel_tol: f64, par: Par) -> Result<Self, GpError> {
+    /// Eigen-decomposes a model's K (O(N^3), once) and keeps the smallest rank whose bound on
+    /// the relative std error is at most `rel_tol`. `z_train` holds the model's `n` scaled
+    /// training inputs of `d` values each (row-major), `kernel` and `jitter` are its own.
+    pub fn new(
+        z_train: &[f64],
+        d: usize,
+        kernel: &Kernel,
+        jitter: f64,
+        rel_tol: f64,
+        par: Par,
+    ) -> Result<Self, GpError> {
         if !(rel_tol.is_finite() && rel_tol > 0.0) {
             return Err(GpError::InvalidOption {
                 field: "rel_tol",
@@ -84,20 +91,10 @@ impl LowRankVariance {
                 reason: "must be finite and positive",
             });
         }
-        let n = model.ts.n;
-        let d = model.ts.d;
-        let kern = &model.kernel;
+        let n = z_train.len() / d.max(1);
+        let kern = kernel;
         let mut k = Mat::zeros(n, n);
-        fill_train_matrix(
-            &model.z_train,
-            d,
-            kern,
-            model.jitter,
-            false,
-            k.as_mut(),
-            None,
-            par,
-        );
+        fill_train_matrix(z_train, d, kern, jitter, false, k.as_mut(), None, par);
         let mut s = Col::<f64>::zeros(n);
         let mut u = Mat::<f64>::zeros(n, n);
         let params = Default::default();
@@ -123,7 +120,7 @@ impl LowRankVariance {
         drop(k);
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
-        let sigma2 = kern.noise_level + DIAGONAL_ALPHA + model.jitter;
+        let sigma2 = kern.noise_level + DIAGONAL_ALPHA + jitter;
         let c = kern.constant;
         let bound_at = |m: usize| -> (f64, f64) {
             if m >= n {

@@ -371,7 +371,14 @@ impl GpModel {
     /// adaptive rank (see [`LowRankVariance`]). The fast std is never below the exact one and at
     /// most `rel_tol` (relative) above it.
     pub fn prepare_fast_variance(&mut self, rel_tol: f64, par: Par) -> Result<(), GpError> {
-        self.fast = Some(LowRankVariance::new(self, rel_tol, par)?);
+        self.fast = Some(LowRankVariance::new(
+            &self.z_train,
+            self.ts.d,
+            &self.kernel,
+            self.jitter,
+            rel_tol,
+            par,
+        )?);
         Ok(())
     }
 

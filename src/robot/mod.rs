@@ -36,6 +36,38 @@ pub struct Robot {
     pub params_path: PathBuf,
 }
 
+/// A robot that passed [`Robot::validate`]: made only by [`ValidRobot::load`] (its files, checked
+/// once as they are read) or [`ValidRobot::new`] (a robot changed in code), and read-only after
+/// that, so an experiment's trials trust it without checking it again. It reads as the
+/// [`Robot`] it holds.
+#[derive(Debug, Clone)]
+pub struct ValidRobot(Robot);
+
+impl ValidRobot {
+    /// Loads and validates a robot ([`Robot::load`]).
+    pub fn load(path: impl AsRef<Path>) -> Result<ValidRobot, RobotError> {
+        Robot::load(path).map(ValidRobot)
+    }
+
+    /// Validates a robot built or changed in code.
+    pub fn new(robot: Robot) -> Result<ValidRobot, RobotError> {
+        robot.validate()?;
+        Ok(ValidRobot(robot))
+    }
+
+    /// The robot, to change (it must then pass [`ValidRobot::new`] again).
+    pub fn into_inner(self) -> Robot {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidRobot {
+    type Target = Robot;
+    fn deref(&self) -> &Robot {
+        &self.0
+    }
+}
+
 impl Robot {
     /// Loads a robot from its URDF (`x.urdf`, with `x.toml` beside it) or its TOML (`x.toml`,
     /// whose `urdf` key or same-named `.urdf` gives the URDF). A xacro source (`x.urdf.xacro`
@@ -145,9 +177,9 @@ impl Robot {
     }
 
     /// Checks a robot that may have been changed in code since it was loaded: its parameters
-    /// ([`RobotParams::validate`]) and its geometry ([`RobotGeometry::validate`]). Every trial
-    /// runs this first, so a NaN set in code is refused with the field named instead of being
-    /// simulated.
+    /// ([`RobotParams::validate`]) and its geometry ([`RobotGeometry::validate`]). A trial of a
+    /// plain [`Robot`] runs this first, so a NaN set in code is refused with the field named
+    /// instead of being simulated; a [`ValidRobot`] was checked once, when it was made.
     pub fn validate(&self) -> Result<(), RobotError> {
         self.params.validate(&self.params_path)?;
         self.geometry.validate(&self.urdf_path)

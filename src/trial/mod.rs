@@ -16,10 +16,10 @@
 use rand::RngExt as _;
 use serde::Serialize;
 
-use crate::arena::{Arena, Pose2};
+use crate::arena::{Arena, Pose2, ValidArena};
 use crate::controller::{Controller, ControllerFailure, ControllerSetup, Pace};
 use crate::plume::Plume;
-use crate::robot::Robot;
+use crate::robot::{Robot, ValidRobot};
 use crate::seeds;
 use crate::sensor::{Mics5524, Mics5524Params};
 use crate::world::{World, WorldError};
@@ -202,6 +202,19 @@ pub fn run_trial_observed(
     run_validated(arena, robot, controller, seeds, options, observers)
 }
 
+/// [`run_trial_observed`] of an arena and a robot that were validated when they were made (an
+/// experiment's setup): they are not checked again.
+pub fn run_valid_trial(
+    arena: &ValidArena,
+    robot: &ValidRobot,
+    controller: &mut dyn Controller,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+    observers: &mut [&mut dyn Observer],
+) -> Result<TrialResult, TrialError> {
+    run_validated(arena, robot, controller, seeds, options, observers)
+}
+
 /// [`run_trial`] on inputs already validated. The core's per-step finiteness checks stay as a
 /// second line: they name the module where a non-finite value first appears.
 fn run_validated(
@@ -281,6 +294,36 @@ pub fn run_point_trial_observed(
     observers: &mut [&mut dyn Observer],
 ) -> Result<TrialResult, TrialError> {
     arena.validate()?;
+    run_point_validated(arena, agent, sensing, controller, seeds, options, observers)
+}
+
+/// [`run_point_trial_observed`] in an arena validated when it was made (an experiment's setup):
+/// it is not checked again.
+#[allow(clippy::too_many_arguments)]
+pub fn run_valid_point_trial(
+    arena: &ValidArena,
+    agent: &PointAgent,
+    sensing: Sensing<'_>,
+    controller: &mut dyn Controller,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+    observers: &mut [&mut dyn Observer],
+) -> Result<TrialResult, TrialError> {
+    run_point_validated(arena, agent, sensing, controller, seeds, options, observers)
+}
+
+/// [`run_point_trial`] in an arena already validated; the agent and its sensor, which a trial
+/// derives from the arena's clocks, are checked here.
+#[allow(clippy::too_many_arguments)]
+fn run_point_validated(
+    arena: &Arena,
+    agent: &PointAgent,
+    sensing: Sensing<'_>,
+    controller: &mut dyn Controller,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+    observers: &mut [&mut dyn Observer],
+) -> Result<TrialResult, TrialError> {
     let invalid = |(field, problem): (String, String)| TrialError::InvalidAgent { field, problem };
     agent.validate().map_err(invalid)?;
     let odour = match sensing {

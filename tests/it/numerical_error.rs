@@ -192,7 +192,7 @@ fn a_nan_set_in_code_is_refused_with_its_field_named_before_the_trial_runs() {
         assert!(matches!(e, TrialError::Robot(_)), "{e:?}");
         assert!(e.to_string().contains(field), "`{field}` not in: {e}");
     }
-    let mut arena = base.arena.clone();
+    let mut arena = base.arena.clone().into_inner();
     arena.wind.speed_mps = f64::NAN;
     let e = run_trial(
         &arena,
