@@ -3,22 +3,37 @@
 //!
 //! # Module map
 //!
-//! Data flows one way through a trial, top to bottom:
-//! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles).
-//! - [`plume`]: the wind (fan, meander, flow round obstacles) and the odour filaments (ppm).
-//! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge counts.
-//! - [`controller`]: strategies: samples in, a body-frame motion out (GP, P-Moth, Casting, random).
-//! - [`robot`]: the robot from URDF + TOML, feedforward loop, motors, Mecanum wheels that slip.
-//! - [`world`]: the rapier2d world of one trial (walls, obstacles, the chassis), `drive`, `calibrate`.
-//! - [`trial`]: one trial, from (arena, robot, controller, seeds) to an outcome and its metrics.
+//! Data flows one way through a trial, top to bottom; a module imports only modules above it in
+//! this list's floors (the ground floor first), never one below:
+//! - ground floor: [`motion`] (poses, velocities, frame turns), [`seeds`] (every seed and random
+//!   stream), [`stats`] (Wilson, Fisher, McNemar, t), [`util`] (hashes, atomic writes, input
+//!   and output checks);
+//! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge
+//!   counts, the floor array's sensors; [`gp`]: Gaussian-process regression (MODELS.md section
+//!   7): fit, predict, sample, model files;
+//! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles,
+//!   clocks, the sensor array's grid), valid by type once loaded ([`arena::ValidArena`]);
+//!   [`robot`]: the robot from URDF + TOML, its motors and Mecanum wheels that slip
+//!   ([`robot::ValidRobot`]); [`controller`]: strategies: samples in, a body-frame motion out
+//!   (GP, P-Moth, Casting, random, a user's program);
+//! - [`plume`]: the plume's physics only: the wind (fan, meander, flow round obstacles) and the
+//!   odour filaments (ppm), one `step(dt)`; [`world`]: the rapier2d world of one robot trial;
+//! - [`trial`]: the stepping core ([`trial::run_agent`], [`trial::run_environment`]) and its
+//!   trials: the robot ([`trial::run_trial`]) and the moth-scale point agent
+//!   ([`trial::run_point_trial`]), from (arena, body, controller, seeds) to an outcome;
+//! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth (a
+//!   [`trial::Behaviour`]), appendices A-B; [`report`]: SVG figures and CSV writers, drawn from
+//!   plain inputs they own;
+//! - [`odour`]: what the point agent senses in the paper's simulation (a recorded array
+//!   replayed, or its mean map);
+//! - [`experiment`]: set-ups (one builder, [`experiment::Setup::builder`]), batches,
+//!   comparisons, sweeps, the rehearsal, the tunnel experiment, the plume's analyses (maps,
+//!   statistics, the fit to a sensor log), re-simulation from recorded inputs;
+//! - [`view`]: the HTML pages of `cpt-arena view`, which read and render, and ask the experiment
+//!   layer to re-simulate.
 //!
-//! Around it:
-//! - [`gp`]: Gaussian-process regression (MODELS.md section 7): fit, predict, sample, model files.
-//! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth, appendices A-B.
-//! - [`experiment`]: one trial, batches, comparisons, sweeps, the rehearsal, the plume map,
-//!   statistics, limits; [`report`]: SVG figures and the trajectory CSV.
-//! - [`formats`]: every file format, with examples. The `cpt-arena` command line is the binary
-//!   (`src/main.rs`, `src/cli/`): it parses flags, calls the library once and prints.
+//! [`formats`] documents every file format, with examples. The `cpt-arena` command line is the
+//! binary (`src/main.rs`, `src/cli/`): it parses flags, calls the library once and prints.
 pub mod arena;
 pub mod controller;
 pub mod dataset;

@@ -1,6 +1,6 @@
 //! The `[plume]` table of an arena file: the meander, filament and wake parameters of the
 //! synthetic plume (MODELS.md sections 3, 4 and 4b; the model is documented in
-//! [`crate::plume`]). Every field has a documented default, so the table (and any field in it)
+//! the `plume` module). Every field has a documented default, so the table (and any field in it)
 //! may be left out. Defaults suit the robot scale (a 1.8 m field at 0.85 m/s, a fan-driven room
 //! flow); the wind-tunnel files override the meander and the dispersion (a flow straightener).
 //!

@@ -46,7 +46,7 @@ pub use crate::seeds::MothTrialSeeds;
 pub use crate::sensor::SensorArray;
 pub use error::DatasetError;
 pub use interp::{InterpOptions, WindowGp, fit_window, interpolate_recording};
-pub use moth::{MothParams, MothVariability, TrialOutcome, run_trial};
+pub use moth::{MothParams, MothTrial, MothVariability, run_trial};
 pub use pipeline::{
     BuildOptions, BuildResult, DEFAULT_MAX_ROWS, SuccessRate, Summary, SynthOptions,
     build_training, read_recordings_dir, synth,

@@ -33,7 +33,8 @@ use crate::plume::Plume;
 use crate::seeds::{self, MothTrialSeeds};
 use crate::sensor::SensorArray;
 use crate::trial::{
-    Behaviour, Body, Clocks, Driver, Observer, Outcome, PointBody, Rules, SuccessCheck, run_agent,
+    Behaviour, Body, Clocks, Driver, Observer, Outcome, PointBody, Rules, RunEnd, SuccessCheck,
+    run_agent,
 };
 
 /// One moth's body, senses and behaviour (SI units).
@@ -214,17 +215,15 @@ impl MothParams {
     }
 }
 
-/// What one trial produced.
+/// What one moth trial produced: how the stepping core's run ended, as for every trial of the
+/// crate, with the tunnel's recording and the moth's own counts.
 #[derive(Debug, Clone)]
-pub struct TrialOutcome {
+pub struct MothTrial {
     /// The camera's frames and the sensor array's voltages.
     pub recording: Recording,
-    /// The moth came within the arena's success radius at a camera frame.
-    pub success: bool,
-    /// Time at the end of the trial, s.
-    pub time_s: f64,
-    /// Length walked, m.
-    pub path_length_m: f64,
+    /// How the run ended: success (within the arena's success radius at a camera frame) or
+    /// the time limit, its end time and the length walked (every step, not only the frames).
+    pub end: RunEnd,
     /// Hits (rising edges on either antenna).
     pub hits: u64,
     /// Time of the first hit, s (the behaviour answers `reaction_delay_s` later).
@@ -233,11 +232,16 @@ pub struct TrialOutcome {
     pub start: Pose2,
 }
 
-impl TrialOutcome {
+impl MothTrial {
+    /// The moth came within the arena's success radius at a camera frame.
+    pub fn success(&self) -> bool {
+        self.end.outcome == Outcome::Success
+    }
+
     /// Path length over trial time, m/s.
     pub fn mean_speed_mps(&self) -> f64 {
-        if self.time_s > 0.0 {
-            self.path_length_m / self.time_s
+        if self.end.end_time_s > 0.0 {
+            self.end.path_length_m / self.end.end_time_s
         } else {
             0.0
         }
@@ -259,7 +263,7 @@ pub fn run_trial(
     arena: &Arena,
     moth: &MothParams,
     seeds: MothTrialSeeds,
-) -> Result<TrialOutcome, DatasetError> {
+) -> Result<MothTrial, DatasetError> {
     let array_cfg = DatasetError::require_array(arena)?;
     let mut plume = Plume::new(arena, seeds::purpose_stream(seeds.plume));
     let mut camera = Camera {
@@ -291,11 +295,9 @@ pub fn run_trial(
         Driver::Behaviour(&mut behaviour),
         &mut [&mut camera],
     );
-    Ok(TrialOutcome {
+    Ok(MothTrial {
         recording: camera.recording,
-        success: end.outcome == Outcome::Success,
-        time_s: end.end_time_s,
-        path_length_m: end.path_length_m,
+        end,
         hits: behaviour.hits,
         first_hit_s: behaviour.first_hit_s,
         start,

@@ -410,10 +410,10 @@ pub fn synth(
                 trial: i % opts.trials_per_moth,
                 seeds,
                 moth_params: moths[m].clone(),
-                success: outcome.success,
-                time_s: outcome.time_s,
+                success: outcome.success(),
+                time_s: outcome.end.end_time_s,
                 hits: outcome.hits,
-                path_length_m: outcome.path_length_m,
+                path_length_m: outcome.end.path_length_m,
             };
             let json = csv.with_extension("json");
             let mut text = serde_json::to_string_pretty(&meta).expect("meta serialises");

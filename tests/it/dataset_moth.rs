@@ -144,7 +144,7 @@ fn hits_come_only_while_the_moth_faces_upwind() {
     for i in 0..3 {
         let downwind = run_trial(&a, &moth, seeds(40 + i)).unwrap();
         assert_eq!(downwind.hits, 0, "facing downwind, trial {i}");
-        assert_eq!(downwind.path_length_m, 0.0);
+        assert_eq!(downwind.end.path_length_m, 0.0);
     }
     // with the sector opened all round, the downwind moth is hit too
     moth.fanning_half_angle_rad = std::f64::consts::PI;

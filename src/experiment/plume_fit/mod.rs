@@ -1,7 +1,7 @@
 //! The plume fit of `cpt-arena plume fit` (issue 15): a sensor log of a real room
 //! ([`SensorLog`], CSV `t_s,x_m,y_m,volts`) and the arena that describes the
 //! room; the plume's dispersion and meander parameters fitted so that the simulated sensor's
-//! statistics at the log's points match the log's ([`search`]).
+//! statistics at the log's points match the log's ([`fit_plume`]).
 //!
 //! Outputs:
 //! - `--out` (a `.toml` file): a comment header (where the values came from, the units, the

@@ -35,7 +35,10 @@ pub mod outputs;
 mod simulate;
 pub mod stats;
 
-pub use mean::{mean_concentration_ppm, mean_plume_under_paths};
+pub use mean::{
+    UNDER_PATHS_CELLS, UNDER_PATHS_S, UNDER_PATHS_SAMPLE_S, mean_concentration_ppm,
+    mean_plume_under_paths,
+};
 
 /// The longest plume map, s (a day).
 pub const MAX_DURATION_S: f64 = 86_400.0;
