@@ -233,6 +233,11 @@ pub(crate) fn convex_hull(pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// The farthest a robot's collision shapes may reach from its chassis origin, m: a tabletop
+/// plume tracer is well under a metre across; beyond this a size or a position is a typo or the
+/// wrong unit.
+pub const MAX_ROBOT_EXTENT_M: f64 = 100.0;
+
 /// The heaviest robot (kg), and the largest yaw inertia (kg m^2), a robot TOML may give: a
 /// tabletop plume tracer weighs a few kilograms; beyond this a value is a typo or the wrong unit.
 pub const MAX_ROBOT_MASS_KG: f64 = 1000.0;
@@ -898,6 +903,20 @@ fn footprint_from_collisions(
     let mut pts = collision_points(view, wheel_radii, inputs, notes)?;
     if pts.is_empty() {
         pts = chassis_inertial_points(view, inputs, notes)?;
+    }
+    // The hull is taken in f32 (parry's): a shape that reaches beyond any robot's size (a size
+    // in the wrong unit) is refused here, before it overflows there.
+    if let Some(p) = pts
+        .iter()
+        .find(|p| !(p[0].abs() <= MAX_ROBOT_EXTENT_M && p[1].abs() <= MAX_ROBOT_EXTENT_M))
+    {
+        return Err(inputs.urdf_invalid(
+            "<collision> shapes".into(),
+            format!(
+                "reach ({:e}, {:e}) m on the floor, more than {MAX_ROBOT_EXTENT_M} m from the chassis origin: a size or a position in the wrong unit?",
+                p[0], p[1]
+            ),
+        ));
     }
     let footprint = convex_hull(pts);
     if footprint.len() < 3 {

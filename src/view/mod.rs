@@ -58,21 +58,10 @@ pub enum ViewError {
         /// What is wrong.
         problem: String,
     },
-    /// The experiment's inputs cannot be loaded again to re-simulate a trial.
-    #[error("cannot re-simulate: {0}")]
-    Rebuild(String),
-    /// An input file changed since the experiment ran.
-    #[error(
-        "{path}: changed since the experiment ran (SHA-256 {now}, recorded {then}); a trial cannot be re-simulated from other inputs"
-    )]
-    InputChanged {
-        /// The file as recorded.
-        path: String,
-        /// Its digest now.
-        now: String,
-        /// Its digest as recorded.
-        then: String,
-    },
+    /// The experiment's inputs cannot be loaded again to re-simulate a trial (one changed since
+    /// the experiment ran, say).
+    #[error(transparent)]
+    Rebuild(#[from] RebuildError),
     /// A re-simulated trial did not end as its row says.
     #[error(
         "trial {index}: re-simulated to {got}, but the batch's row says {want}; the program or its inputs changed since the batch ran"
@@ -97,19 +86,6 @@ pub enum ViewError {
     /// A page could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
-}
-
-impl From<RebuildError> for ViewError {
-    fn from(e: RebuildError) -> Self {
-        match e {
-            RebuildError::Cannot(why) => ViewError::Rebuild(why),
-            RebuildError::InputChanged { path, now, then } => {
-                ViewError::InputChanged { path, now, then }
-            }
-            RebuildError::Io { path, cause } => ViewError::Io { path, cause },
-            RebuildError::Setup(e) => ViewError::Setup(e),
-        }
-    }
 }
 
 /// Choices of `cpt-arena view`.
@@ -424,7 +400,7 @@ fn batch_title(e: &Experiment) -> String {
 
 fn arena_shape_of_file(e: &Experiment) -> Result<replay::ArenaShape, ViewError> {
     let arena = crate::arena::Arena::load(&e.inputs.arena.path)
-        .map_err(|err| ViewError::Rebuild(err.to_string()))?;
+        .map_err(|err| ViewError::Rebuild(RebuildError::Cannot(err.to_string())))?;
     Ok(replay::ArenaShape::of(&arena))
 }
 
