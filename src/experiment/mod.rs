@@ -717,6 +717,11 @@ impl<'a> SetupBuilder<'a> {
     }
 }
 
+/// How many parts the GP's fast-variance preparation is split into (faer's degree of
+/// parallelism), whatever the thread pool's size: 2, the thread count the shipped results were
+/// made with on a 2-core machine, so they stay as they were.
+const FAST_VARIANCE_PARTS: usize = 2;
+
 /// The GP model of `path`, checked against this arena's clocks for this body: taken from
 /// `loaded` when that setup holds the same file, else loaded and prepared for fast variance.
 fn load_model(
@@ -738,8 +743,11 @@ fn load_model(
         None => {
             let mut model = GpModel::load(path)?;
             check_model_inputs(&model, path, arena, body)?;
-            // The fast variance path (exact within 1e-3), prepared once for all trials.
-            model.prepare_fast_variance(1e-3, faer::Par::rayon(0))?;
+            // The fast variance path (exact within 1e-3), prepared once for all trials. Its
+            // eigendecomposition's bits depend on how many parts faer splits it into, so that
+            // number is fixed (FAST_VARIANCE_PARTS), not the pool's size (`--jobs`): every GP
+            // trial is then the same for any number of threads.
+            model.prepare_fast_variance(1e-3, faer::Par::rayon(FAST_VARIANCE_PARTS))?;
             Ok((Arc::new(model), hash(path)?))
         }
     }

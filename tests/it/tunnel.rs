@@ -192,6 +192,40 @@ fn run_and_batch_take_the_point_agent_into_the_tunnel() {
     assert_eq!(batch("1", "b1"), batch("2", "b2"));
 }
 
+/// The GP's fast variance is prepared with a fixed degree of parallelism, so its bits, and every
+/// GP row, do not depend on `--jobs` (which sizes the thread pool the preparation runs on).
+#[test]
+fn gp_rows_of_the_point_agent_do_not_depend_on_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let arena = short_tunnel(dir.path());
+    let batch = |jobs: &str, name: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+            .current_dir(root())
+            .args([
+                "batch",
+                "--agent",
+                "point",
+                "--controller",
+                "gp",
+                "--trials",
+                "4",
+            ])
+            .args(["--jobs", jobs, "--arena"])
+            .arg(&arena)
+            .arg("--out")
+            .arg(dir.path().join(name))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read(dir.path().join(name).join("trials.jsonl")).unwrap()
+    };
+    assert_eq!(batch("1", "b1"), batch("2", "b2"));
+}
+
 #[test]
 fn shards_of_every_cell_merge_into_the_whole_experiment() {
     let dir = tempfile::tempdir().unwrap();
