@@ -164,32 +164,32 @@ fn run_and_batch_take_the_point_agent_into_the_tunnel() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("wall"));
-    let batch = |jobs: &str, name: &str| {
-        let out = std::process::Command::new(bin)
-            .current_dir(root())
-            .args([
-                "batch",
-                "--agent",
-                "point",
-                "--controller",
-                "casting",
-                "--trials",
-                "6",
-            ])
-            .args(["--jobs", jobs, "--arena"])
-            .arg(&arena)
-            .arg("--out")
-            .arg(dir.path().join(name))
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        std::fs::read(dir.path().join(name).join("trials.jsonl")).unwrap()
+    let rows = |jobs: &str, name: &str| {
+        point_batch_rows(&arena, "casting", 6, jobs, &dir.path().join(name))
     };
-    assert_eq!(batch("1", "b1"), batch("2", "b2"));
+    assert_eq!(rows("1", "b1"), rows("2", "b2"));
+}
+
+/// `trials.jsonl` of a point-agent batch of `controller` in `arena` run by the binary with
+/// `--jobs jobs` into `out`.
+fn point_batch_rows(
+    arena: &Path,
+    controller: &str,
+    trials: u64,
+    jobs: &str,
+    out: &Path,
+) -> Vec<u8> {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .current_dir(root())
+        .args(["batch", "--agent", "point", "--controller", controller])
+        .args(["--trials", &trials.to_string(), "--jobs", jobs, "--arena"])
+        .arg(arena)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read(out.join("trials.jsonl")).unwrap()
 }
 
 /// The GP's fast variance is prepared with a fixed degree of parallelism, so its bits, and every
@@ -198,32 +198,9 @@ fn run_and_batch_take_the_point_agent_into_the_tunnel() {
 fn gp_rows_of_the_point_agent_do_not_depend_on_jobs() {
     let dir = tempfile::tempdir().unwrap();
     let arena = short_tunnel(dir.path());
-    let batch = |jobs: &str, name: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
-            .current_dir(root())
-            .args([
-                "batch",
-                "--agent",
-                "point",
-                "--controller",
-                "gp",
-                "--trials",
-                "4",
-            ])
-            .args(["--jobs", jobs, "--arena"])
-            .arg(&arena)
-            .arg("--out")
-            .arg(dir.path().join(name))
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        std::fs::read(dir.path().join(name).join("trials.jsonl")).unwrap()
-    };
-    assert_eq!(batch("1", "b1"), batch("2", "b2"));
+    let rows =
+        |jobs: &str, name: &str| point_batch_rows(&arena, "gp", 4, jobs, &dir.path().join(name));
+    assert_eq!(rows("1", "b1"), rows("2", "b2"));
 }
 
 #[test]
