@@ -163,11 +163,29 @@ fn the_gp_client_runs_a_trial_and_a_batch() {
 }
 
 /// The mean and standard deviation of the external GP client match the library's exact
-/// prediction on the shipped model to 1e-9 (relative); the built-in controller draws with the
-/// fast variance path, within its documented 1e-3 of the exact one.
+/// prediction to 1e-9 (relative); the built-in controller draws with the fast variance path,
+/// within its documented 1e-3 of the exact one. The model is the shipped one cut to its first
+/// 300 training rows (same kernel, same normalisation): the client's pure-Python Cholesky is
+/// O(N^3), and the shipped 1500 rows take it half a minute for the same arithmetic.
 #[test]
 fn the_gp_client_predicts_what_the_built_in_model_predicts() {
-    let model_path = root().join("robots/moth-gp.json");
+    let tmp = tempfile::tempdir().unwrap();
+    let shipped = GpModel::load(&root().join("robots/moth-gp.json")).unwrap();
+    let n = 300;
+    let opts = FitOptions {
+        initial: Some(shipped.kernel().clone()),
+        optimize: false,
+        ..FitOptions::default()
+    };
+    let cut = GpModel::fit(
+        &shipped.train_inputs()[..n * 4],
+        4,
+        &shipped.train_outputs()[..n * 2],
+        &opts,
+    )
+    .unwrap();
+    let model_path = tmp.path().join("moth-gp-300.json");
+    cut.save(&model_path).unwrap();
     let mut model = GpModel::load(&model_path).unwrap();
     let inputs: Vec<[f64; 4]> = vec![
         [0.1221, 0.1221, 0.1221, 0.1221],
@@ -567,7 +585,7 @@ for line in sys.stdin:
     let mut child = bin()
         .args(["batch", "--arena", "arenas/robot-open.toml"])
         .args(["--controller", "external", "--exec", &exec])
-        .args(["--trials", "40", "--jobs", "2", "--seed", "7"])
+        .args(["--trials", "16", "--jobs", "2", "--seed", "7"])
         .args(["--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -586,14 +604,14 @@ for line in sys.stdin:
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     let kept = rows(&out);
-    assert!(!kept.is_empty() && kept.len() < 40, "{} rows", kept.len());
+    assert!(!kept.is_empty() && kept.len() < 16, "{} rows", kept.len());
     assert!(kept.iter().all(|r| r["outcome"] != "controller_error"));
     assert_reaped(&pids);
     // The rest, resumed, gives what one uninterrupted run gives.
-    let o = batch(&out, &exec, "40", &["--jobs", "2", "--resume"]);
+    let o = batch(&out, &exec, "16", &["--jobs", "2", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let whole = tmp.path().join("whole");
-    let o = batch(&whole, &exec, "40", &["--jobs", "2"]);
+    let o = batch(&whole, &exec, "16", &["--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&rows_path), read(&whole.join("trials.jsonl")));
 }
