@@ -44,6 +44,39 @@ fn print_rate(
     )
 }
 
+/// The model's statistics: leave-one-out R^2 and its mean dy at steady inputs.
+fn print_explains(e: &dataset::OdourExplains) -> Result<(), super::output::StdoutError> {
+    outln!(
+        "odour explains: signal fraction {:.3}; {} R^2 dx {:.3}, dy {:.3}, both {:.3}",
+        e.signal_fraction,
+        if e.loo_block == 2 {
+            "leave-pair-out"
+        } else {
+            "leave-one-out"
+        },
+        e.loo_r2.outputs[0],
+        e.loo_r2.outputs[1],
+        e.loo_r2.total
+    )?;
+    let d = &e.steady_drift;
+    let worst = d
+        .mean_dy_m
+        .iter()
+        .zip(&d.inputs_v)
+        .max_by(|a, b| a.0.abs().total_cmp(&b.0.abs()));
+    if let Some((dy, c)) = worst {
+        outln!(
+            "side: largest mean dy at {} steady inputs {:+.3} mm per 0.2 s (at {:.3} V) = {:.1} % of sd(dx) {:.2} mm",
+            d.inputs_v.len(),
+            1000.0 * dy,
+            c,
+            100.0 * d.max_ratio,
+            1000.0 * d.sd_dx_m
+        )?;
+    }
+    Ok(())
+}
+
 fn synth(a: SynthArgs) -> anyhow::Result<ExitCode> {
     let arena = Arena::load(&a.arena)?;
     let opts = SynthOptions {
@@ -53,6 +86,7 @@ fn synth(a: SynthArgs) -> anyhow::Result<ExitCode> {
         build: BuildOptions {
             seed: a.seed,
             max_rows: a.max_rows,
+            mirror: a.mirror,
             ..BuildOptions::default()
         },
         ..SynthOptions::default()
@@ -74,14 +108,7 @@ fn synth(a: SynthArgs) -> anyhow::Result<ExitCode> {
         s.selected_trials.len(),
         a.out.join("training.csv").display()
     )?;
-    let e = &s.odour_explains;
-    outln!(
-        "odour explains: signal fraction {:.3}; leave-one-out R^2 dx {:.3}, dy {:.3}, both {:.3}",
-        e.signal_fraction,
-        e.loo_r2.outputs[0],
-        e.loo_r2.outputs[1],
-        e.loo_r2.total
-    )?;
+    print_explains(&s.odour_explains)?;
     outln!("time = {:.1} s", t0.elapsed().as_secs_f64())?;
     Ok(ExitCode::SUCCESS)
 }
@@ -93,6 +120,7 @@ fn build(a: BuildArgs) -> anyhow::Result<ExitCode> {
     let opts = BuildOptions {
         seed: a.seed,
         max_rows: a.max_rows,
+        mirror: a.mirror,
         ..BuildOptions::default()
     };
     let b = dataset::build_training(&arena, &recs, &opts)?;
@@ -131,8 +159,27 @@ fn build(a: BuildArgs) -> anyhow::Result<ExitCode> {
 /// sequentially so the file's bytes do not depend on the machine's core count.
 pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
-    let (x, d, y) = io::read_training_csv(&a.data)?;
+    let (mut x, d, mut y) = io::read_training_csv(&a.data)?;
     cpt_arena::util::probe_output_file(&a.out, super::gp::MODEL_BYTES_ESTIMATE)?;
+    let paired = |x: &[f64], y: &[f64]| {
+        d == 4 && {
+            let rows: Vec<dataset::Row> = x
+                .chunks_exact(4)
+                .zip(y.chunks_exact(2))
+                .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
+                .collect();
+            dataset::rows::are_mirror_pairs(&rows)
+        }
+    };
+    if a.mirror {
+        if paired(&x, &y) {
+            anyhow::bail!(
+                "{}: its rows are already pairs of a row and its mirror image (dataset synth or build with --mirror); train it without --mirror",
+                a.data.display()
+            );
+        }
+        (x, y) = mirrored(&x, d, &y);
+    }
     let model = GpModel::fit(&x, d, &y, &FitOptions::default())
         .with_context(|| format!("fitting {}", a.data.display()))?;
     model.save(&a.out)?;
@@ -147,5 +194,16 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         t0.elapsed().as_secs_f64(),
         a.out.display()
     )?;
+    if d == 4 {
+        let explains = dataset::OdourExplains::of_model(&model, paired(&x, &y))?;
+        print_explains(&explains)?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Each row (inputs `x`, `d` per row; outputs `y`, two per row) followed by its mirror image.
+fn mirrored(x: &[f64], d: usize, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let xm = x.chunks_exact(d).flat_map(|r| [r, r]).flatten().copied();
+    let ym = y.chunks_exact(2).flat_map(|o| [o[0], o[1], o[0], -o[1]]);
+    (xm.collect(), ym.collect())
 }

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use cpt_arena::dataset::pipeline::DEFAULT_MAX_ROWS;
+use cpt_arena::dataset::pipeline::{DEFAULT_MAX_ROWS, DEFAULT_MIRROR};
 use cpt_arena::experiment::batch::Shard;
 use cpt_arena::experiment::sweep::Param;
 use cpt_arena::experiment::{ControllerKind, DEFAULT_ROBOT};
@@ -687,6 +687,11 @@ pub struct SynthArgs {
     /// Training rows kept at most (a seeded subsample beyond; the GP fit is O(N^3)).
     #[arg(long, default_value_t = DEFAULT_MAX_ROWS)]
     pub max_rows: usize,
+    /// Each training row also enters as its mirror image about the wind axis (dy -> -dy); the
+    /// row cap keeps pairs. `--mirror=false` is the paper's literal procedure.
+    #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
+          action = clap::ArgAction::Set, value_name = "BOOL")]
+    pub mirror: bool,
 }
 
 /// Flags of `cpt-arena dataset build`.
@@ -707,6 +712,11 @@ pub struct BuildArgs {
     /// Training rows kept at most.
     #[arg(long, default_value_t = DEFAULT_MAX_ROWS)]
     pub max_rows: usize,
+    /// Each training row also enters as its mirror image about the wind axis (dy -> -dy); the
+    /// row cap keeps pairs. `--mirror=false` is the paper's literal procedure.
+    #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
+          action = clap::ArgAction::Set, value_name = "BOOL")]
+    pub mirror: bool,
 }
 
 /// Train the controller's GP model from a training CSV.
@@ -718,6 +728,11 @@ pub struct TrainArgs {
     /// Model file to write (JSON, the `gp` module's format).
     #[arg(long)]
     pub out: PathBuf,
+    /// Add each row's mirror image about the wind axis (dy -> -dy) before fitting, for a training
+    /// CSV built without (`dataset build --mirror=false`, or made elsewhere). A CSV whose rows are
+    /// already mirror pairs is refused.
+    #[arg(long)]
+    pub mirror: bool,
 }
 
 fn parse_velocity(s: &str) -> Result<BodyVelocity, String> {

@@ -1,6 +1,9 @@
 //! Casting [paper 5.1; lit: Lochmatter and Martinoli]: move upwind at the casting angle beta to
 //! the wind while in the plume; once it is lost, go on for d_lost, then move crosswind back until
-//! the plume is hit again, and head upwind at beta on the other side.
+//! the plume is hit again, and head upwind at beta on the other side. The side of the first
+//! cast (and of the first search leg) is drawn per trial from the controller's own stream: the
+//! paper does not give it, and a fixed one makes the strategy handed.
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Controller, ControllerSetup, Motion, Observation};
@@ -94,7 +97,7 @@ impl Controller for Casting {
     fn name(&self) -> &str {
         "casting"
     }
-    fn reset(&mut self, setup: &ControllerSetup, _rng: ChaCha8Rng) {
+    fn reset(&mut self, setup: &ControllerSetup, mut rng: ChaCha8Rng) {
         self.speed_mps = self.params.speed_mps * setup.speed_factor();
         self.d_lost_m = self.params.d_lost_m * setup.displacement_scale;
         self.setup = Some(setup.clone());
@@ -102,7 +105,8 @@ impl Controller for Casting {
             leg: 0,
             along_m: 0.0,
         };
-        self.side = 1.0;
+        // The first cast's side, drawn per trial: a fixed side makes the strategy handed.
+        self.side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
         let window = (self.params.hit_window_s / setup.sensor_period_s)
             .round()
             .max(1.0) as usize;

@@ -2,8 +2,15 @@
 //! zigzag (pivot turns of 1.2, 1.9 and 2.1 s at about 1 rad/s, alternating, the first away from
 //! the hit side); then loop (turn on the spot) until the next hit.
 //!
+//! With one sensor (the robot) a hit has no side. The paper's flowchart (figure 1c) does not say
+//! which way the first zigzag turn goes then; a fixed first turn makes the strategy handed (in a
+//! mirror-symmetric arena one wall start gets a different rate from the other), so the robot's
+//! P-Moth draws the direction of its first turn per trial from its own random stream, and each
+//! later hit alternates it as before.
+//!
 //! [`PMothMachine`] is the behaviour alone, at moth scale, shared by the robot controller
 //! [`PMoth`] and the synthetic moth of the training pipeline.
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Controller, ControllerSetup, Motion, Observation};
@@ -98,6 +105,13 @@ impl PMothMachine {
             hit_side: 0.0,
             turn_sign: 1.0,
         }
+    }
+
+    /// The same machine whose first side-less hit starts the zigzag turning `sign` (+1 left,
+    /// counter-clockwise; -1 right); later side-less hits alternate.
+    pub fn with_first_turn(mut self, sign: f64) -> Self {
+        self.turn_sign = if sign < 0.0 { 1.0 } else { -1.0 };
+        self
     }
 
     /// The current phase.
@@ -197,13 +211,14 @@ impl Controller for PMoth {
     fn name(&self) -> &str {
         "pmoth"
     }
-    fn reset(&mut self, setup: &ControllerSetup, _rng: ChaCha8Rng) {
+    fn reset(&mut self, setup: &ControllerSetup, mut rng: ChaCha8Rng) {
         let params = self.machine.params.clone();
         let window = (params.hit_window_s / setup.sensor_period_s)
             .round()
             .max(1.0) as usize;
         self.detector = EdgeDetector::new(params.hit_rise_v, window);
-        self.machine = PMothMachine::new(params);
+        let first_turn = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        self.machine = PMothMachine::new(params).with_first_turn(first_turn);
         self.speed_factor = setup.speed_factor();
         self.period_s = setup.control_period_s;
     }

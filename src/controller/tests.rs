@@ -168,3 +168,59 @@ fn a_repeated_gp_input_reuses_its_prediction_and_draws_the_same_as_the_model() {
         assert_eq!((m.velocity.vx_mps, m.velocity.vy_mps), (v[0], v[1]));
     }
 }
+
+/// The first zigzag turn of the one-sensor P-Moth after a hit, for the controller's stream
+/// `seed`: +1 left, -1 right.
+fn pmoth_first_turn(seed: u64) -> f64 {
+    let mut p = PMoth::default();
+    p.reset(&setup(0.0), ChaCha8Rng::seed_from_u64(seed));
+    // clean air, then a puff: one rising edge
+    let quiet = [0.12; 4];
+    let puff = [0.12, 0.3, 0.5, 0.6];
+    p.tick(&Observation {
+        t_s: 0.4,
+        samples_v: &quiet,
+    });
+    p.tick(&Observation {
+        t_s: 0.8,
+        samples_v: &puff,
+    });
+    // through the surge (0.5 s) into the first pivot turn
+    for k in 0..3 {
+        let m = p.tick(&Observation {
+            t_s: 1.2 + 0.4 * k as f64,
+            samples_v: &[0.6; 4],
+        });
+        if m.state == "zigzag" && m.velocity.wz_radps != 0.0 {
+            return m.velocity.wz_radps.signum();
+        }
+    }
+    panic!("no zigzag turn after a hit");
+}
+
+/// With one sensor a hit has no side: P-Moth's first turn is drawn per trial from its own
+/// stream, so it turns either way across trials (not always the same way), and the same
+/// stream gives the same turn.
+#[test]
+fn one_sensor_pmoth_turns_first_to_either_side_across_trials() {
+    let turns: Vec<f64> = (0..40).map(pmoth_first_turn).collect();
+    let left = turns.iter().filter(|&&t| t > 0.0).count();
+    assert!((8..=32).contains(&left), "{left} of 40 first turns left");
+    assert_eq!(turns, (0..40).map(pmoth_first_turn).collect::<Vec<_>>());
+}
+
+/// Casting's first search leg goes to either side across trials.
+#[test]
+fn casting_searches_first_to_either_side_across_trials() {
+    let first_side = |seed: u64| {
+        let mut c = Casting::default();
+        c.reset(&setup(0.0), ChaCha8Rng::seed_from_u64(seed));
+        let m = c.tick(&Observation {
+            t_s: 0.4,
+            samples_v: &[0.12; 4],
+        });
+        m.velocity.vy_mps.signum()
+    };
+    let left = (0..40).filter(|&s| first_side(s) > 0.0).count();
+    assert!((8..=32).contains(&left), "{left} of 40 first legs left");
+}

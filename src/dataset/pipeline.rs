@@ -6,10 +6,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::DatasetError;
+use super::explains::OdourExplains;
 use super::interp::{InterpOptions, interpolate_recording};
 use super::moth::{MothParams, MothVariability, run_trial};
 use super::recording::Recording;
-use super::rows::{Row, cap_rows, select_trials, training_csv, trial_rows};
+use super::rows::{Row, cap_rows, cap_rows_mirrored, select_trials, training_csv, trial_rows};
 use crate::arena::Arena;
 use crate::seeds::{self, MothTrialSeeds, PURPOSE_CAP, PURPOSE_MOTH, PURPOSE_SELECT, derive_seed};
 use crate::stats::{Z_95, wilson_interval};
@@ -29,7 +30,14 @@ pub struct BuildOptions {
     pub max_rows: usize,
     /// How to interpolate the sensor array (appendix A).
     pub interp: InterpOptions,
+    /// Each row enters with its mirror image about the wind axis ([`super::rows::mirror_row`]);
+    /// the row cap keeps pairs. `false` is the paper's literal procedure.
+    pub mirror: bool,
 }
+
+/// Whether the training set's rows enter with their mirror images by default: see
+/// [`BuildOptions::mirror`] and the README's section on the training pipeline for why.
+pub const DEFAULT_MIRROR: bool = true;
 
 impl Default for BuildOptions {
     fn default() -> Self {
@@ -37,6 +45,7 @@ impl Default for BuildOptions {
             seed: 1,
             max_rows: DEFAULT_MAX_ROWS,
             interp: InterpOptions::default(),
+            mirror: DEFAULT_MIRROR,
         }
     }
 }
@@ -58,7 +67,7 @@ pub struct TrialSummary {
     pub mean_speed_mps: f64,
     /// Chosen for the training set.
     pub selected: bool,
-    /// Rows this trial gave before the cap (0 when not selected).
+    /// Rows this trial gave before the cap, mirror images included (0 when not selected).
     pub rows: usize,
     /// Median of the appendix-A windows' length scales, m (selected trials).
     pub median_length_scale_m: Option<f64>,
@@ -102,10 +111,12 @@ pub struct BuildResult {
     pub success: SuccessRate,
     /// Mean over trials of each trial's mean speed, m/s.
     pub mean_speed_mps: f64,
-    /// Rows of the selected trials before the cap.
+    /// Rows of the selected trials before the cap (mirror images included).
     pub rows_total: usize,
-    /// The training rows (after the cap).
+    /// The training rows (after the cap; with `mirror`, each followed by its mirror image).
     pub rows: Vec<Row>,
+    /// Whether the rows were mirrored ([`BuildOptions::mirror`]).
+    pub mirrored: bool,
 }
 
 fn is_success(arena: &Arena, rec: &Recording) -> bool {
@@ -127,6 +138,21 @@ pub fn build_training(
     opts: &BuildOptions,
 ) -> Result<BuildResult, DatasetError> {
     let array = DatasetError::require_array(arena)?;
+    let least = if opts.mirror { 2 } else { 1 };
+    if opts.max_rows < least {
+        return Err(DatasetError::InvalidOption {
+            field: "max_rows",
+            problem: format!(
+                "{} keeps no training row (at least {least}{})",
+                opts.max_rows,
+                if opts.mirror {
+                    ": a row and its mirror image"
+                } else {
+                    ""
+                }
+            ),
+        });
+    }
     let positions = array.positions();
     let success: Vec<bool> = recordings
         .iter()
@@ -169,15 +195,21 @@ pub fn build_training(
             }
         })
         .collect();
+    let images = if opts.mirror { 2 } else { 1 };
     let mut all = Vec::new();
     for (&i, (rows, ls)) in chosen.iter().zip(per_trial) {
         trials[i].selected = true;
-        trials[i].rows = rows.len();
+        trials[i].rows = images * rows.len();
         trials[i].median_length_scale_m = ls;
         all.extend(rows);
     }
-    let rows_total = all.len();
-    let rows = cap_rows(all, opts.max_rows, derive_seed(opts.seed, 0, PURPOSE_CAP));
+    let rows_total = images * all.len();
+    let cap_seed = derive_seed(opts.seed, 0, PURPOSE_CAP);
+    let rows = if opts.mirror {
+        cap_rows_mirrored(all, opts.max_rows, cap_seed)
+    } else {
+        cap_rows(all, opts.max_rows, cap_seed)
+    };
     let mean_speed_mps =
         trials.iter().map(|t| t.mean_speed_mps).sum::<f64>() / trials.len().max(1) as f64;
     Ok(BuildResult {
@@ -186,6 +218,7 @@ pub fn build_training(
         mean_speed_mps,
         rows_total,
         rows,
+        mirrored: opts.mirror,
     })
 }
 
@@ -286,48 +319,13 @@ pub struct RecordingMeta {
     pub path_length_m: f64,
 }
 
-/// How much of the moth's wind-frame displacement its odour history explains: the controller's
-/// GP (the `train` command's fit: C x RBF + White, normalize_y) fitted to the training rows.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct OdourExplains {
-    /// The fitted kernel's signal fraction `c / (c + s)` (signal over signal plus white noise,
-    /// on the normalised outputs; one kernel for dx and dy).
-    pub signal_fraction: f64,
-    /// Leave-one-out R^2 of the fitted GP ([`crate::gp::GpModel::loo_r2`]): the share of the
-    /// variance of dx, of dy and of both that the four inputs predict for a row left out.
-    pub loo_r2: crate::gp::LooR2,
-    /// The fitted kernel, as `train` prints it.
-    pub kernel: String,
-}
-
-impl OdourExplains {
-    /// Fits the controller's GP to `rows` and measures it.
-    pub fn of(rows: &[Row]) -> Result<OdourExplains, DatasetError> {
-        let x: Vec<[f64; 4]> = rows.iter().map(|r| [r[0], r[1], r[2], r[3]]).collect();
-        let y: Vec<[f64; 2]> = rows.iter().map(|r| [r[4], r[5]]).collect();
-        let model = crate::gp::GpModel::fit_rows(&x, &y, &crate::gp::FitOptions::default())
-            .map_err(|e| DatasetError::InvalidOption {
-                field: "training rows",
-                problem: format!("the GP fit failed: {e}"),
-            })?;
-        let k = model.kernel();
-        Ok(OdourExplains {
-            signal_fraction: k.constant / (k.constant + k.noise_level),
-            loo_r2: model.loo_r2(),
-            kernel: format!(
-                "{:.4} * RBF({:?}) + White({:.4})",
-                k.constant, k.length_scales, k.noise_level
-            ),
-        })
-    }
-}
-
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     /// Always `cpt-arena-dataset-summary`.
     pub format: &'static str,
-    /// Version of this format (2: with `odour_explains`).
+    /// Version of this format (2: with `odour_explains`; 3: with `mirrored` and the model's
+    /// steady drift).
     pub version: u64,
     /// The arena file (path and hash).
     pub arena: InputFile,
@@ -345,6 +343,9 @@ pub struct Summary {
     pub rows_total: usize,
     /// Rows in training.csv.
     pub rows_kept: usize,
+    /// Whether every row entered with its mirror image about the wind axis
+    /// ([`BuildOptions::mirror`]).
+    pub mirrored: bool,
     /// How much of the training rows' displacement the odour history explains.
     pub odour_explains: OdourExplains,
     /// Every trial, in recording order.
@@ -360,11 +361,16 @@ pub fn synth(
     out: &Path,
     opts: &SynthOptions,
 ) -> Result<Summary, DatasetError> {
-    if opts.moths == 0 || opts.trials_per_moth == 0 {
-        return Err(DatasetError::InvalidOption {
-            field: "moths",
-            problem: "need at least one moth and one trial per moth".into(),
-        });
+    for (field, value) in [
+        ("moths", opts.moths),
+        ("trials_per_moth", opts.trials_per_moth),
+    ] {
+        if value == 0 {
+            return Err(DatasetError::InvalidOption {
+                field,
+                problem: "need at least one moth and one trial per moth".into(),
+            });
+        }
     }
     opts.moth
         .validate()
@@ -438,7 +444,7 @@ pub fn synth(
         .map_err(|e| DatasetError::io(&training, e))?;
     let summary = Summary {
         format: "cpt-arena-dataset-summary",
-        version: 2,
+        version: 3,
         arena: arena_file,
         arena_name: arena.name.clone(),
         options: opts.clone(),
@@ -452,7 +458,8 @@ pub fn synth(
             .collect(),
         rows_total: built.rows_total,
         rows_kept: built.rows.len(),
-        odour_explains: OdourExplains::of(&built.rows)?,
+        mirrored: built.mirrored,
+        odour_explains: OdourExplains::of(&built.rows, built.mirrored)?,
         trials: built.trials,
     };
     let path = out.join("summary.json");

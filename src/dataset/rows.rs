@@ -48,6 +48,35 @@ pub fn select_trials(success: &[bool], seed: u64) -> Vec<usize> {
     chosen
 }
 
+/// The row's mirror image about the wind axis: the same inputs, `dy -> -dy`. Mirroring the whole
+/// world about the wind axis through the source (arena, plume, sensor array and moth) leaves
+/// every sensor's reading at its mirrored place, so the appendix-A value at the mirrored moth is
+/// the same number (the interpolation's kernel depends on distances only) and the moth's
+/// displacement flips its crosswind part.
+pub fn mirror_row(r: &Row) -> Row {
+    [r[0], r[1], r[2], r[3], r[4], -r[5]]
+}
+
+/// Each row followed by its mirror image ([`mirror_row`]).
+pub fn with_mirrors(rows: &[Row]) -> Vec<Row> {
+    rows.iter().flat_map(|r| [*r, mirror_row(r)]).collect()
+}
+
+/// Whether `rows` are pairs of a row and its mirror image, as [`with_mirrors`] writes them
+/// (an empty set is not).
+pub fn are_mirror_pairs(rows: &[Row]) -> bool {
+    !rows.is_empty()
+        && rows.len().is_multiple_of(2)
+        && rows.chunks_exact(2).all(|p| p[1] == mirror_row(&p[0]))
+}
+
+/// Like [`cap_rows`] for rows that come with their mirror images: a seeded uniform subsample of
+/// `max_rows / 2` of the given rows, each followed by its mirror image (all rows and their
+/// images when `2 * rows.len() <= max_rows`).
+pub fn cap_rows_mirrored(rows: Vec<Row>, max_rows: usize, seed: u64) -> Vec<Row> {
+    with_mirrors(&cap_rows(rows, max_rows / 2, seed))
+}
+
 /// At most `max_rows` rows, a seeded uniform subsample that keeps the rows' order (all rows
 /// when there are no more than that).
 pub fn cap_rows(rows: Vec<Row>, max_rows: usize, seed: u64) -> Vec<Row> {

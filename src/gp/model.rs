@@ -464,29 +464,75 @@ impl GpModel {
     /// 5.12), at the model's hyperparameters. `[dx, dy]` and both together (the sums of squares
     /// added). Costs one triangular inverse (N^3 / 3).
     pub fn loo_r2(&self) -> LooR2 {
+        self.loo_r2_blocks(1)
+            .expect("blocks of one row divide any training set")
+    }
+
+    /// [`Self::loo_r2`] leaving out consecutive blocks of `block` rows at a time: 2 for a
+    /// training set of rows each followed by its mirror image, whose twin would otherwise stay
+    /// in and answer for it. In closed form, `y_B - mu_(B|-B) = ([K^-1]_BB)^-1 [K^-1 y]_B`, the
+    /// block form of eq. 5.12. An error when `block` is 0 or does not divide N.
+    pub fn loo_r2_blocks(&self, block: usize) -> Result<LooR2, GpError> {
         let n = self.ts.n;
+        if block == 0 || !n.is_multiple_of(block) {
+            return Err(GpError::InvalidOption {
+                field: "leave-out block",
+                value: format!("{block} rows of {n}"),
+                reason: "a block must hold at least one row and divide the training rows",
+            });
+        }
         let mut inv = Mat::<f64>::identity(n, n);
         solve_lower_triangular_in_place(self.chol.as_ref(), inv.as_mut(), Par::Seq);
-        // [K^-1]_ii = sum_k (L^-1)_ki^2
-        let kinv_diag: Vec<f64> = (0..n)
-            .map(|i| (i..n).map(|k| inv[(k, i)] * inv[(k, i)]).sum())
-            .collect();
+        // [K^-1]_ij = sum_k (L^-1)_ki (L^-1)_kj, k >= max(i, j)
+        let kinv =
+            |i: usize, j: usize| -> f64 { (i.max(j)..n).map(|k| inv[(k, i)] * inv[(k, j)]).sum() };
         let mut res = [0.0; N_OUTPUTS];
         let mut tot = [0.0; N_OUTPUTS];
-        for o in 0..N_OUTPUTS {
-            let mean = (0..n).map(|i| self.ts.y[i * N_OUTPUTS + o]).sum::<f64>() / n as f64;
-            for (i, kd) in kinv_diag.iter().enumerate() {
-                let r = self.ts.y_std[o] * self.alpha[(i, o)] / kd;
-                res[o] += r * r;
-                let d = self.ts.y[i * N_OUTPUTS + o] - mean;
-                tot[o] += d * d;
+        let mut m = vec![0.0; block * block];
+        let mut r = vec![0.0; block];
+        for b0 in (0..n).step_by(block) {
+            for a in 0..block {
+                for c in 0..=a {
+                    let v = kinv(b0 + a, b0 + c);
+                    m[a * block + c] = v;
+                    m[c * block + a] = v;
+                }
+            }
+            if block == 1 {
+                // eq. 5.12 as written (the same bits as a plain leave-one-out)
+                for (o, ro) in res.iter_mut().enumerate() {
+                    let e = self.ts.y_std[o] * self.alpha[(b0, o)] / m[0];
+                    *ro += e * e;
+                }
+                continue;
+            }
+            let chol = small_cholesky(&mut m, block);
+            for (o, ro) in res.iter_mut().enumerate() {
+                for (a, ra) in r.iter_mut().enumerate() {
+                    *ra = self.alpha[(b0 + a, o)];
+                }
+                if chol {
+                    small_cholesky_solve(&m, block, &mut r);
+                } else {
+                    r.iter_mut().for_each(|v| *v = f64::NAN);
+                }
+                for v in &r {
+                    let e = self.ts.y_std[o] * v;
+                    *ro += e * e;
+                }
             }
         }
+        for (o, t) in tot.iter_mut().enumerate() {
+            let mean = (0..n).map(|i| self.ts.y[i * N_OUTPUTS + o]).sum::<f64>() / n as f64;
+            *t = (0..n)
+                .map(|i| (self.ts.y[i * N_OUTPUTS + o] - mean).powi(2))
+                .sum();
+        }
         let r2 = |r: f64, t: f64| if t > 0.0 { 1.0 - r / t } else { 0.0 };
-        LooR2 {
+        Ok(LooR2 {
             outputs: std::array::from_fn(|o| r2(res[o], tot[o])),
             total: r2(res.iter().sum(), tot.iter().sum()),
-        }
+        })
     }
 
     /// Training inputs, row-major N x d.
@@ -496,5 +542,47 @@ impl GpModel {
     /// Training outputs, row-major N x 2.
     pub fn train_outputs(&self) -> &[f64] {
         &self.ts.y
+    }
+}
+
+/// In place: the lower Cholesky factor of the symmetric `b x b` matrix `m` (row-major); `false`
+/// when it is not positive definite.
+fn small_cholesky(m: &mut [f64], b: usize) -> bool {
+    for j in 0..b {
+        let mut d = m[j * b + j];
+        for k in 0..j {
+            d -= m[j * b + k] * m[j * b + k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j * b + j] = d;
+        for i in j + 1..b {
+            let mut v = m[i * b + j];
+            for k in 0..j {
+                v -= m[i * b + k] * m[j * b + k];
+            }
+            m[i * b + j] = v / d;
+        }
+    }
+    true
+}
+
+/// Solves `L L^T x = r` in place with the factor of [`small_cholesky`].
+fn small_cholesky_solve(l: &[f64], b: usize, r: &mut [f64]) {
+    for i in 0..b {
+        let mut v = r[i];
+        for k in 0..i {
+            v -= l[i * b + k] * r[k];
+        }
+        r[i] = v / l[i * b + i];
+    }
+    for i in (0..b).rev() {
+        let mut v = r[i];
+        for k in i + 1..b {
+            v -= l[k * b + i] * r[k];
+        }
+        r[i] = v / l[i * b + i];
     }
 }

@@ -153,6 +153,74 @@ fn leave_one_out_r2_matches_refitting_without_each_row() {
     assert!(loo.outputs[0] > 0.5, "{loo:?}");
 }
 
+/// Leaving out pairs: each row of a training set followed by its mirror image (second output
+/// negated) is scored with its twin left out too, as refits without each pair score it; a plain
+/// leave-one-out, whose twin stays in with the same inputs, claims far more for the first output.
+#[test]
+fn leave_pairs_out_r2_matches_refitting_without_each_pair() {
+    let (x0, y0) = data(15, 2, 12);
+    let x: Vec<f64> = x0
+        .chunks_exact(2)
+        .flat_map(|r| [r[0], r[1], r[0], r[1]])
+        .collect();
+    let y: Vec<f64> = y0
+        .chunks_exact(2)
+        .flat_map(|r| [r[0], r[1], r[0], -r[1]])
+        .collect();
+    let k = Kernel {
+        constant: 1.0,
+        length_scales: vec![0.8],
+        noise_level: 0.05,
+    };
+    let model = fixed(&x, 2, &y, k.clone());
+    let pairs = model.loo_r2_blocks(2).unwrap();
+    let (ym, ys) = model.normalisation();
+    let mut res = [0.0; 2];
+    for p in 0..15 {
+        let keep: Vec<usize> = (0..30).filter(|&j| j / 2 != p).collect();
+        let xi: Vec<f64> = keep
+            .iter()
+            .flat_map(|&j| [x[2 * j], x[2 * j + 1]])
+            .collect();
+        let yn: Vec<f64> = keep
+            .iter()
+            .flat_map(|&j| [(y[2 * j] - ym[0]) / ys[0], (y[2 * j + 1] - ym[1]) / ys[1]])
+            .collect();
+        let opts = FitOptions {
+            optimize: false,
+            initial: Some(k.clone()),
+            normalize_y: false,
+            ..FitOptions::default()
+        };
+        let m = GpModel::fit(&xi, 2, &yn, &opts).unwrap();
+        for i in [2 * p, 2 * p + 1] {
+            let pr = m.predict(&x[2 * i..2 * i + 2]).unwrap();
+            for o in 0..2 {
+                let r = y[2 * i + o] - (ys[o] * pr.mean[o] + ym[o]);
+                res[o] += r * r;
+            }
+        }
+    }
+    for o in 0..2 {
+        let mean = (0..30).map(|i| y[2 * i + o]).sum::<f64>() / 30.0;
+        let tot: f64 = (0..30).map(|i| (y[2 * i + o] - mean).powi(2)).sum();
+        let want = 1.0 - res[o] / tot;
+        assert!(
+            (pairs.outputs[o] - want).abs() < 1e-8,
+            "output {o}: closed form {} against refits {want}",
+            pairs.outputs[o]
+        );
+    }
+    // the mirrored output has no mean to learn: nothing explained out of sample
+    assert!(pairs.outputs[1] < 0.05, "{pairs:?}");
+    let single = model.loo_r2();
+    assert!(
+        single.outputs[0] > pairs.outputs[0] + 0.05,
+        "{single:?} {pairs:?}"
+    );
+    assert!(model.loo_r2_blocks(4).is_err() && model.loo_r2_blocks(0).is_err());
+}
+
 #[test]
 fn exp_neg_is_within_two_ulp_of_std_exp() {
     use crate::gp::kernel::exp_neg;

@@ -263,6 +263,10 @@ fn shipped_model_is_regenerated_bit_for_bit_from_the_committed_training_set() {
         "clean air: mean {clean_mean}, spread {csd}"
     );
     assert!(csd > 0.001, "clean air spread {csd} m over 0.2 s");
+    // and it has no side: at steady stimuli across the training range its mean crosswind
+    // displacement is below 2 % of the spread of the moths' downwind displacement
+    let drift = dataset::SteadyDrift::of(&model).unwrap();
+    assert!(drift.max_ratio < 0.02, "{drift:?}");
 }
 
 fn write(path: &Path, text: &str) {
@@ -475,6 +479,86 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
         serde_json::from_slice(&std::fs::read(a.path().join("summary.json")).unwrap()).unwrap();
     assert!(s["rows_kept"].as_u64().unwrap() <= 200);
     assert_eq!(s["success"]["trials"].as_u64(), Some(6));
+    // by default every row enters with its mirror image (dy -> -dy), and the summary says so
+    assert_eq!(s["mirrored"], true, "{s}");
+    assert_eq!(s["odour_explains"]["loo_block"], 2, "{s}");
+    let rows = |p: &Path| -> Vec<[f64; 6]> {
+        let (x, _, y) = io::read_training_csv(p).unwrap();
+        x.chunks_exact(4)
+            .zip(y.chunks_exact(2))
+            .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
+            .collect()
+    };
+    let mirrored = rows(&out);
+    assert!(dataset::rows::are_mirror_pairs(&mirrored));
+    // the paper's literal procedure is one flag away: the same recordings, no images
+    let literal = a.path().join("literal.csv");
+    let o = run(&[
+        "dataset",
+        "build",
+        "--recordings",
+        a.path().join("recordings").to_str().unwrap(),
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        literal.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--max-rows",
+        "200",
+        "--mirror=false",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plain = rows(&literal);
+    assert_eq!(plain.len(), 200);
+    assert!(!dataset::rows::are_mirror_pairs(&plain));
+    // every mirrored pair is a row of the selected trials and its image: the row cap kept pairs
+    let all_literal = a.path().join("all.csv");
+    let o = run(&[
+        "dataset",
+        "build",
+        "--recordings",
+        a.path().join("recordings").to_str().unwrap(),
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        all_literal.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--max-rows",
+        "1000000",
+        "--mirror=false",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let all = rows(&all_literal);
+    assert!(mirrored.chunks_exact(2).all(|p| all.contains(&p[0])));
+    // `train --mirror` adds images to a literal set, and refuses a set that has them already
+    let m3 = a.path().join("m3.json");
+    let o = run(&[
+        "train",
+        "--data",
+        literal.to_str().unwrap(),
+        "--out",
+        m3.to_str().unwrap(),
+        "--mirror",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(GpModel::load(&m3).unwrap().n_train(), 400);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("leave-pair-out"));
+    let o = run(&[
+        "train",
+        "--data",
+        out.to_str().unwrap(),
+        "--out",
+        m3.to_str().unwrap(),
+        "--mirror",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("already pairs") && stderr(&o).contains("rebuilt.csv"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// The whole shipped pipeline: `cpt-arena dataset synth --arena arenas/tunnel-open.toml --out

@@ -228,11 +228,10 @@ fn the_gp_client_predicts_what_the_built_in_model_predicts() {
                 got["std"][o].as_f64().unwrap(),
             );
             let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
-            assert!(
-                rel(m, exact.mean[o]) < 1e-9,
-                "{x:?} mean {m} vs {}",
-                exact.mean[o]
-            );
+            // the mean against the predictive spread: a mirrored model's mean dy is zero up to
+            // rounding, where a relative error means nothing
+            let err = (m - exact.mean[o]).abs() / exact.mean[o].abs().max(exact.std[o]);
+            assert!(err < 1e-9, "{x:?} mean {m} vs {}", exact.mean[o]);
             assert!(
                 rel(s, exact.std[o]) < 1e-9,
                 "{x:?} std {s} vs {}",

@@ -35,8 +35,11 @@ const PINNED: [(ControllerKind, usize); 4] = [
 // both bounded: the std moves by about 1e-5 of itself, which redraws a few GP trials): GP 5 -> 7;
 // 200 trials of seed 1, old against new: robot-open 66 -> 67, robot-obstacle 51 -> 52 (McNemar
 // one-sided p 1.0 and 0.88), and every cell of the tunnel's 1,800 trials unchanged.
-const GP: usize = 7;
-const PMOTH: usize = 6;
+// Since the mirrored training rows (the shipped model retrained without a side) and P-Moth's and
+// Casting's first turn drawn per trial: GP 7 -> 5, P-Moth 6 -> 8; 200 trials of seed 1 in
+// robot-open: GP 67 -> 87 (43.5 %, 36.8-50.4), P-Moth 153 -> 155 (77.5 %), Casting 0 -> 0.
+const GP: usize = 5;
+const PMOTH: usize = 8;
 const CASTING: usize = 0;
 const RANDOM: usize = 0;
 

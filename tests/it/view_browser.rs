@@ -195,7 +195,7 @@ fn a_run_and_a_batch_view_load_without_errors_and_replay_in_headless_chromium() 
     let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-browser");
     std::fs::create_dir_all(&shots).unwrap();
 
-    // A run: P-Moth on seed 1 stands searching, then surges to the source in about 51 s.
+    // A run: P-Moth on seed 6 reaches the source in about 18 s, 1.25 m upwind of its start.
     let run_dir = tmp.path().join("run");
     let r = run_dir.to_str().unwrap();
     ok(&run(&[
@@ -205,7 +205,7 @@ fn a_run_and_a_batch_view_load_without_errors_and_replay_in_headless_chromium() 
         "--controller",
         "pmoth",
         "--seed",
-        "1",
+        "6",
         "--out",
         r,
     ]));
@@ -223,7 +223,7 @@ fn a_run_and_a_batch_view_load_without_errors_and_replay_in_headless_chromium() 
     assert!(!html.contains("<script src") && !html.contains("<link"));
     assert_ok(&browser.status(&page, "#t=0"), "run page");
     let start = browser.screenshot(&page, "#t=0", &shots.join("trial-start.png"));
-    let half = browser.screenshot(&page, "#t=25.5", &shots.join("trial-half.png"));
+    let half = browser.screenshot(&page, "#t=9", &shots.join("trial-half.png"));
     let end = browser.screenshot(&page, "#t=end", &shots.join("trial-end.png"));
     // headless Chromium on a loaded machine may run few animation frames in a short budget:
     // allow a longer one before calling it stuck
