@@ -28,6 +28,7 @@
 //! | [`PURPOSE_SELECT`] | 0 | the successful trials chosen for training |
 //! | [`PURPOSE_CAP`] | 0 | the rows kept by the row cap |
 //! | [`PURPOSE_RECORD`] | environment | the tunnel's array record of an environment |
+//! | [`PURPOSE_TRAINING_DRAW`] | draw | a training draw's `dataset synth` seed |
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -70,6 +71,8 @@ pub const PURPOSE_SELECT: u64 = 0x7365_6c65; // "sele"
 pub const PURPOSE_CAP: u64 = 0x6361_7072; // "capr"
 /// Purpose of the tunnel's array record (index: the environment).
 pub const PURPOSE_RECORD: u64 = 7;
+/// Purpose of a training draw's master seed (index: the draw; `tunnel --training-draws`).
+pub const PURPOSE_TRAINING_DRAW: u64 = 0x6472_6177; // "draw"
 
 /// The two seeds of a trial.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -161,6 +164,7 @@ mod tests {
             PURPOSE_SELECT,
             PURPOSE_CAP,
             PURPOSE_RECORD,
+            PURPOSE_TRAINING_DRAW,
         ];
         for (i, a) in all.iter().enumerate() {
             assert!(all[i + 1..].iter().all(|b| a != b));

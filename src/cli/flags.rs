@@ -132,8 +132,18 @@ pub struct TunnelArgs {
     /// Merge these shard directories (of `tunnel --shard`) into --out, then write the table.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub merge: Vec<PathBuf>,
+    /// Train K models through the paper's pipeline (dataset synth + train in
+    /// arenas/tunnel-open.toml, seeds derived from --seed) and run every cell with each: the
+    /// table gives the median, quartiles and range over the draws (instead of --model).
+    #[arg(long, value_name = "K", conflicts_with_all = ["model", "shard", "merge"])]
+    pub training_draws: Option<usize>,
+    /// With --training-draws: each draw's rows enter with their mirror images (the default);
+    /// `--mirror=false` is the paper's literal procedure.
+    #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
+          action = clap::ArgAction::Set, value_name = "BOOL", requires = "training_draws")]
+    pub mirror: bool,
     /// Output directory: ENV/startK/CONTROLLER batches, ENV/array.csv, table.csv,
-    /// summary.json, tunnel.svg.
+    /// summary.json, tunnel.svg (with --training-draws: draws/drawK/ per draw).
     #[arg(long)]
     pub out: PathBuf,
 }

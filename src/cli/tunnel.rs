@@ -4,7 +4,12 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 use cpt_arena::experiment::DEFAULT_MODEL;
+
+/// The wind tunnel the training draws are synthesised in (the paper's environment A).
+const TRAINING_ARENA: &str = "arenas/tunnel-open.toml";
+use cpt_arena::dataset::SynthOptions;
 use cpt_arena::experiment::batch::{BatchProgress, Shard};
+use cpt_arena::experiment::draws::{DrawsError, make_draws, run_tunnel_draws};
 use cpt_arena::experiment::tunnel::{
     OdourMode, TunnelEnv, TunnelError, TunnelPlan, TunnelSpec, paper_figure,
 };
@@ -61,6 +66,9 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         shard: args.shard.unwrap_or(Shard::WHOLE),
         out: args.out.clone(),
     })?;
+    if let Some(k) = args.training_draws {
+        return run_draws(plan, k, args.mirror, &args.out);
+    }
     if !args.merge.is_empty() {
         if args.shard.is_some() {
             bail!("--merge writes the whole experiment: leave out --shard");
@@ -132,6 +140,99 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         args.out.join("table.csv").display(),
         args.out.join("summary.json").display(),
         args.out.join("tunnel.svg").display()
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `tunnel --training-draws K`: K models from K synthetic training sets, every cell run with
+/// each; prints the table over the draws and writes `table.csv`, `summary.json`, `tunnel.svg`.
+fn run_draws(
+    plan: TunnelPlan,
+    count: usize,
+    mirror: bool,
+    out: &std::path::Path,
+) -> anyhow::Result<ExitCode> {
+    let mut base = SynthOptions::default();
+    base.build.mirror = mirror;
+    let spec = plan.spec().clone();
+    let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
+    let draws = make_draws(
+        std::path::Path::new(TRAINING_ARENA),
+        &out.join("draws"),
+        spec.master_seed,
+        count,
+        &base,
+        &mut bar,
+    )?;
+    let stop = interrupt_flag();
+    let mut bars = |label: &str| -> Box<dyn BatchProgress> { Box::new(BatchBar::labelled(label)) };
+    let result = match run_tunnel_draws(&spec, draws, out, &mut bars, &stop) {
+        Ok(result) => result,
+        Err(DrawsError::Tunnel(e)) => return stopped_or_failed(e, TunnelError::batch_error),
+        Err(e) => return Err(e.into()),
+    };
+    outln!(
+        "The paper's simulation experiment over {} training draws ({}): {} trials per cell and draw, odour {}, master seed {} ({})",
+        result.draws.len(),
+        if mirror {
+            "mirrored rows"
+        } else {
+            "literal rows"
+        },
+        result.trials,
+        result.odour.as_str(),
+        result.master_seed,
+        out.display()
+    )?;
+    outln!()?;
+    for d in &result.draws {
+        let e = &d.explains;
+        outln!(
+            "draw {} (dataset synth --seed {}): {}; LOO R^2 dx {:.3}, dy {:.3}; steady mean dy {:.1} % of sd(dx)",
+            d.meta.index,
+            d.meta.seed,
+            e.kernel,
+            e.loo_r2.outputs[0],
+            e.loo_r2.outputs[1],
+            100.0 * e.steady_drift.max_ratio
+        )?;
+    }
+    outln!()?;
+    outln!(
+        "env  start           controller  median  quartiles      range          pooled (95 % CI)        paper  in range  GP above both"
+    )?;
+    for c in &result.cells {
+        let pct = |v: f64| format!("{:.0}", 100.0 * v);
+        outln!(
+            "{}    ({:+.2}, {:+.2})  {:<10}  {:>4} %  {:>3}-{:<3} %      {:>3}-{:<3} %      {:>5.1} % ({:.1}-{:.1})  {:<5}  {:<8}  {}",
+            c.env_letter,
+            c.start_xy_m[0],
+            c.start_xy_m[1],
+            c.controller,
+            pct(c.rate_median),
+            pct(c.rate_q1),
+            pct(c.rate_q3),
+            pct(c.rate_min),
+            pct(c.rate_max),
+            100.0 * c.pooled_rate,
+            100.0 * c.pooled_ci95[0],
+            100.0 * c.pooled_ci95[1],
+            c.paper.map_or("-".into(), |[k, n]| format!(
+                "{:.0} %",
+                100.0 * k as f64 / n as f64
+            )),
+            c.paper_in_range
+                .map_or("-", |b| if b { "yes" } else { "no" }),
+            c.above_strategies_in
+                .map_or("-".into(), |k| format!("{k} of {}", c.successes.len())),
+        )?;
+    }
+    outln!("(P-Moth and Casting do not use the model: they ran once, with draw 0.)")?;
+    outln!(
+        "Table: {}, {}; figure: {}",
+        out.join("table.csv").display(),
+        out.join("summary.json").display(),
+        out.join("tunnel.svg").display()
     )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -29,6 +29,7 @@ use crate::util::InputFile;
 pub mod batch;
 pub mod compare;
 pub mod cost;
+pub mod draws;
 pub mod limits;
 pub mod plume_fit;
 pub mod plume_map;

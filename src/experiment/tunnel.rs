@@ -278,6 +278,7 @@ pub struct TunnelPlan {
     spec: TunnelSpec,
     jobs: usize,
     arenas: Vec<Arena>,
+    controllers: Vec<ControllerKind>,
 }
 
 impl TunnelPlan {
@@ -297,13 +298,35 @@ impl TunnelPlan {
             }
             arenas.push(arena);
         }
-        Ok(TunnelPlan { spec, jobs, arenas })
+        Ok(TunnelPlan {
+            spec,
+            jobs,
+            arenas,
+            controllers: CONTROLLERS.to_vec(),
+        })
+    }
+
+    /// The same plan running the GP's cells only (P-Moth and Casting do not use the model: a
+    /// run over several training draws runs them once).
+    pub fn gp_only(mut self) -> Self {
+        self.controllers = vec![ControllerKind::Gp];
+        self
+    }
+
+    /// The loaded arenas, in the order of the spec's environments.
+    pub fn arenas(&self) -> &[Arena] {
+        &self.arenas
+    }
+
+    /// What the plan runs.
+    pub fn spec(&self) -> &TunnelSpec {
+        &self.spec
     }
 
     /// Trials in all.
     pub fn total_trials(&self) -> u64 {
         let cells: usize = self.arenas.iter().map(|a| a.starts.len()).sum();
-        self.spec.trials * (cells * CONTROLLERS.len()) as u64
+        self.spec.trials * (cells * self.controllers.len()) as u64
     }
 
     /// A cell's directory under `root`: `ENV/startK/CONTROLLER`.
@@ -323,7 +346,7 @@ impl TunnelPlan {
     pub fn merge_shards(&self, shard_roots: &[PathBuf]) -> Result<(), TunnelError> {
         for (env, arena) in self.spec.envs.iter().zip(&self.arenas) {
             for s in 0..arena.starts.len() {
-                for kind in CONTROLLERS {
+                for &kind in &self.controllers {
                     let dirs: Vec<PathBuf> = shard_roots
                         .iter()
                         .map(|r| Self::cell_dir(r, env, s, kind))
@@ -401,6 +424,16 @@ impl TunnelPlan {
         progress: &mut dyn FnMut(&str) -> Box<dyn BatchProgress>,
         stop: &AtomicBool,
     ) -> Result<TunnelResult, TunnelError> {
+        self.run_with_examples(progress, stop)
+            .map(|(result, _)| result)
+    }
+
+    /// [`Self::run`], also returning each environment's example trajectories and map.
+    pub fn run_with_examples(
+        &self,
+        progress: &mut dyn FnMut(&str) -> Box<dyn BatchProgress>,
+        stop: &AtomicBool,
+    ) -> Result<(TunnelResult, Vec<Example>), TunnelError> {
         let spec = &self.spec;
         crate::util::probe_output_dir(
             &spec.out,
@@ -423,7 +456,7 @@ impl TunnelPlan {
             // copy per start.
             // The previous environment's GP setup lends its prepared model.
             let mut setups: Vec<Setup> = Vec::new();
-            for (c, kind) in CONTROLLERS.into_iter().enumerate() {
+            for (c, &kind) in self.controllers.iter().enumerate() {
                 let model = kind.uses_model().then_some(spec.model.as_path());
                 let mut setup = Setup::builder(&env.arena)
                     .body(BodySpec::Point(spec.agent.clone()))
@@ -438,7 +471,7 @@ impl TunnelPlan {
             }
             for (s, start) in arena.starts.iter().enumerate() {
                 let first = cells.len();
-                for (kind, base) in CONTROLLERS.into_iter().zip(&setups) {
+                for (&kind, base) in self.controllers.iter().zip(&setups) {
                     let setup = base.clone().with_start(s)?;
                     let dir = Self::cell_dir(&spec.out, env, s, kind);
                     let experiment = Experiment::new(
@@ -502,7 +535,7 @@ impl TunnelPlan {
         if spec.shard == Shard::WHOLE {
             self.write(&result, &examples)?;
         }
-        Ok(result)
+        Ok((result, examples))
     }
 
     /// `table.csv`, `summary.json` and `tunnel.svg`.
@@ -533,6 +566,7 @@ impl TunnelPlan {
                         rate_ci95: c.rate_ci95,
                         paper: c.paper,
                         sinuosity: c.sinuosity,
+                        draws: Vec::new(),
                     })
                     .collect(),
                 map: (&example.grid, &example.map),

@@ -37,6 +37,7 @@ pub fn rehearsal_figure(
             low: c.rate_ci95[0],
             high: c.rate_ci95[1],
             reference: c.paper_rate,
+            dots: Vec::new(),
         })
         .collect();
     let bars_svg = rate_bars_svg(

@@ -668,6 +668,8 @@ pub struct RateBar {
     pub high: f64,
     /// A reference rate drawn as a marker (the paper's figure).
     pub reference: Option<f64>,
+    /// Values drawn as dots over the bar (one per training draw; none for a single run).
+    pub dots: Vec<f64>,
 }
 
 /// Success rates as bars with interval whiskers and optional reference markers.
@@ -713,6 +715,16 @@ pub fn value_bars_svg(
             py(b.high) - 6.0,
             fmt(b.rate)
         );
+        for (i, &v) in b.dots.iter().enumerate() {
+            let dx = 6.0 * (i as f64 - (b.dots.len() as f64 - 1.0) / 2.0);
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="white" stroke="black"><title>{}</title></circle>"#,
+                x + 20.0 + dx.clamp(-18.0, 18.0),
+                py(v),
+                fmt(v)
+            );
+        }
         if let Some(r) = b.reference {
             let _ = writeln!(
                 out,

@@ -22,6 +22,8 @@ pub struct TunnelCellBars<'a> {
     pub paper: Option<[u64; 2]>,
     /// Mean and sample sd of the sinuosity index.
     pub sinuosity: Option<[f64; 2]>,
+    /// The rate of each training draw, drawn as dots (empty for one model).
+    pub draws: Vec<f64>,
 }
 
 /// One environment of the figure.
@@ -53,6 +55,7 @@ pub fn tunnel_figure(trials: u64, odour: &str, panels: &[TunnelPanel<'_>]) -> St
                 low: c.rate_ci95[0],
                 high: c.rate_ci95[1],
                 reference: c.paper.map(|p| p[0] as f64 / p[1] as f64),
+                dots: c.draws.clone(),
             })
             .collect();
         parts.push(rate_bars_svg(
@@ -73,6 +76,7 @@ pub fn tunnel_figure(trials: u64, odour: &str, panels: &[TunnelPanel<'_>]) -> St
                     low: (mean - sd).max(0.0),
                     high: mean + sd,
                     reference: None,
+                    dots: Vec::new(),
                 }
             })
             .collect();

@@ -232,3 +232,77 @@ fn shards_of_every_cell_merge_into_the_whole_experiment() {
         std::fs::read(merged.join("table.csv")).unwrap()
     );
 }
+
+/// `tunnel --training-draws`: each draw synthesised and trained once (a re-run finds it), the
+/// GP run with each draw's model and the model-free strategies once, the table over the draws
+/// the same for any number of threads; a draw made with other settings is refused.
+#[test]
+fn training_draws_are_made_once_and_give_the_same_table_for_any_jobs() {
+    use cpt_arena::dataset::{BuildOptions, SynthOptions};
+    use cpt_arena::experiment::draws::{DrawsError, make_draws, run_tunnel_draws};
+    let dir = tempfile::tempdir().unwrap();
+    let arena = short_tunnel(dir.path());
+    let training = root().join("arenas/tunnel-open.toml");
+    let base = SynthOptions {
+        moths: 2,
+        trials_per_moth: 2,
+        build: BuildOptions {
+            max_rows: 120,
+            ..BuildOptions::default()
+        },
+        ..SynthOptions::default()
+    };
+    let go = |out: &Path, jobs: usize| {
+        let draws = make_draws(&training, &out.join("draws"), 3, 2, &base, &mut ()).unwrap();
+        let mut quiet = |_: &str| -> Box<dyn BatchProgress> { Box::new(()) };
+        let spec = spec(&arena, out, jobs, OdourMode::Replay);
+        run_tunnel_draws(&spec, draws, out, &mut quiet, &AtomicBool::new(false)).unwrap()
+    };
+    let (one, two) = (dir.path().join("one"), dir.path().join("two"));
+    let a = go(&one, 1);
+    go(&two, 2);
+    let read = |p: PathBuf| std::fs::read(p).unwrap();
+    assert_eq!(read(one.join("table.csv")), read(two.join("table.csv")));
+    for d in ["draw0", "draw1"] {
+        let model = Path::new("draws").join(d).join("model.json");
+        assert_eq!(read(one.join(&model)), read(two.join(&model)), "{d}");
+    }
+    assert_ne!(
+        read(one.join("draws/draw0/model.json")),
+        read(one.join("draws/draw1/model.json")),
+        "two draws, two training sets"
+    );
+    assert_eq!(a.draws.len(), 2);
+    assert!(
+        a.draws
+            .iter()
+            .all(|d| d.explains.steady_drift.max_ratio < 0.02)
+    );
+    assert_eq!(a.cells.len(), 9, "3 starts x 3 controllers");
+    for c in &a.cells {
+        let draws = if c.controller == "gp" { 2 } else { 1 };
+        assert_eq!(c.successes.len(), draws, "{c:?}");
+        assert!(c.rate_min <= c.rate_q1 && c.rate_q1 <= c.rate_median);
+        assert!(c.rate_median <= c.rate_q3 && c.rate_q3 <= c.rate_max);
+        let k: u64 = c.successes.iter().sum();
+        assert_eq!(c.pooled_rate, k as f64 / (3 * draws) as f64);
+    }
+    // the model-free strategies ran once, with draw 0
+    assert!(one.join("draws/draw0/tunnel/open/start0/pmoth").is_dir());
+    assert!(!one.join("draws/draw1/tunnel/open/start0/pmoth").exists());
+    assert!(read(one.join("tunnel.svg")).starts_with(b"<svg"));
+    // a re-run finds the draws; other settings are refused, not mixed in
+    let model0 = read(one.join("draws/draw0/model.json"));
+    make_draws(&training, &one.join("draws"), 3, 2, &base, &mut ()).unwrap();
+    assert_eq!(read(one.join("draws/draw0/model.json")), model0);
+    match make_draws(&training, &one.join("draws"), 4, 2, &base, &mut ()) {
+        Err(e @ DrawsError::Stale { .. }) => {
+            assert!(e.to_string().contains("draw.json"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        make_draws(&training, &one.join("d0"), 3, 0, &base, &mut ()),
+        Err(DrawsError::Count(0))
+    ));
+}
