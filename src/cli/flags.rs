@@ -417,6 +417,16 @@ pub struct RehearseArgs {
     /// An external program rehearsed as one more contender (`--out/external`).
     #[command(flatten)]
     pub external: ExternalFlags,
+    /// Train K models through the paper's pipeline (dataset synth + train in
+    /// arenas/tunnel-open.toml, seeds derived from --seed) and rehearse with each: the table
+    /// gives every controller's median, quartiles and range over the draws (instead of --model).
+    #[arg(long, value_name = "K", conflicts_with = "model")]
+    pub training_draws: Option<usize>,
+    /// With --training-draws: each draw's rows enter with their mirror images (the default);
+    /// `--mirror=false` is the paper's literal procedure.
+    #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
+          action = clap::ArgAction::Set, value_name = "BOOL", requires = "training_draws")]
+    pub mirror: bool,
 }
 
 /// Flags of `cpt-arena drive`.

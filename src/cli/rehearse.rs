@@ -25,7 +25,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     let b = &args.batch;
     let external = super::external_program(&args.external)?;
     let stop = interrupt_flag();
-    let plan = RehearsalPlan::new(RehearsalSpec {
+    let spec = RehearsalSpec {
         arena: args.arena.clone(),
         robot: b.setup.robot.clone(),
         model: b.setup.model.clone(),
@@ -35,8 +35,11 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         jobs: b.jobs,
         out: args.out.clone(),
         external,
-    })?
-    .with_interrupt(stop.clone());
+    };
+    if let Some(k) = args.training_draws {
+        return run_draws(spec, k, args.mirror, stop);
+    }
+    let plan = RehearsalPlan::new(spec)?.with_interrupt(stop.clone());
     warn(plan.warning());
     let rehearsal = match plan.run(&mut BatchBar::default(), &stop) {
         Ok(rehearsal) => rehearsal,
@@ -119,5 +122,97 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         "The paper (real robot): GP 12/20 against P-Moth 8/20, Fisher's exact test, not significant at 20 trials."
     )?;
     outln!("Figure: {}", rehearsal.figure.display())?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `rehearse --training-draws K`: the rehearsal with each of K models from K synthetic training
+/// sets; prints every controller's spread over the draws and writes `table.csv`, `summary.json`.
+fn run_draws(
+    spec: RehearsalSpec,
+    count: usize,
+    mirror: bool,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> anyhow::Result<ExitCode> {
+    use cpt_arena::experiment::draws::{RehearsalDrawsError, make_draws, run_rehearsal_draws};
+    let mut base = cpt_arena::dataset::SynthOptions::default();
+    base.build.mirror = mirror;
+    let out = spec.out.clone();
+    let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
+    let draws = make_draws(
+        std::path::Path::new("arenas/tunnel-open.toml"),
+        &out.join("draws"),
+        spec.master_seed,
+        count,
+        &base,
+        &mut bar,
+    )?;
+    let (result, rehearsals) =
+        match run_rehearsal_draws(&spec, draws, &out, stop, &mut BatchBar::default()) {
+            Ok(r) => r,
+            Err(RehearsalDrawsError::Rehearsal(e)) => {
+                return stopped_or_failed(e, RehearsalError::batch_error);
+            }
+            Err(e) => return Err(e.into()),
+        };
+    let name = rehearsals.first().map_or("", |r| r.arena_name.as_str());
+    outln!(
+        "Rehearsal over {} training draws ({}): {}, {} trials per controller and draw, master seed {}",
+        result.draws.len(),
+        if mirror {
+            "mirrored rows"
+        } else {
+            "literal rows"
+        },
+        name,
+        result.trials,
+        result.master_seed
+    )?;
+    outln!()?;
+    for d in &result.draws {
+        let e = &d.explains;
+        outln!(
+            "draw {} (dataset synth --seed {}): {}; LOO R^2 dx {:.3}; steady mean dy {:.1} % of sd(dx)",
+            d.meta.index,
+            d.meta.seed,
+            e.kernel,
+            e.loo_r2.outputs[0],
+            100.0 * e.steady_drift.max_ratio
+        )?;
+    }
+    outln!()?;
+    outln!(
+        "controller  median  quartiles      range          pooled (95 % CI)        paper  in range  per draw"
+    )?;
+    for c in &result.controllers {
+        let pct = |v: f64| format!("{:.0}", 100.0 * v);
+        outln!(
+            "{:<10}  {:>4} %  {:>3}-{:<3} %      {:>3}-{:<3} %      {:>5.1} % ({:.1}-{:.1})  {:<5}  {:<8}  {}",
+            c.controller,
+            pct(c.rate_median),
+            pct(c.rate_q1),
+            pct(c.rate_q3),
+            pct(c.rate_min),
+            pct(c.rate_max),
+            100.0 * c.pooled_rate,
+            100.0 * c.pooled_ci95[0],
+            100.0 * c.pooled_ci95[1],
+            c.paper_rate
+                .map_or("-".into(), |p| format!("{:.0} %", 100.0 * p)),
+            c.paper_in_range
+                .map_or("-", |b| if b { "yes" } else { "no" }),
+            c.successes
+                .iter()
+                .zip(&c.trials)
+                .map(|(k, n)| format!("{k}/{n}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        )?;
+    }
+    outln!(
+        "Table: {}, {}; each draw's rehearsal (batches and rehearsal.svg): {}",
+        out.join("table.csv").display(),
+        out.join("summary.json").display(),
+        out.join("draws/drawK/rehearsal").display()
+    )?;
     Ok(ExitCode::SUCCESS)
 }

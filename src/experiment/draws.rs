@@ -423,14 +423,7 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
                 .filter_map(|r| r.cells.iter().find(same))
                 .map(|r| (r.successes, r.n))
                 .collect();
-            let mut rates: Vec<f64> = per
-                .iter()
-                .map(|&(k, n)| if n > 0 { k as f64 / n as f64 } else { 0.0 })
-                .collect();
-            rates.sort_by(f64::total_cmp);
-            let (k, n) = per.iter().fold((0, 0), |(a, b), &(k, n)| (a + k, b + n));
-            let (lo, hi) = wilson_interval(k, n, Z_95);
-            let (rmin, rmax) = (rates[0], rates[rates.len() - 1]);
+            let (median, q1, q3, rmin, rmax, pooled, ci) = spread(&per);
             DrawCell {
                 env: c.env.clone(),
                 env_letter: c.env_letter.clone(),
@@ -440,13 +433,13 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
                 uses_model: c.controller == "gp",
                 successes: per.iter().map(|p| p.0).collect(),
                 trials: per.iter().map(|p| p.1).collect(),
-                rate_median: quantile(&rates, 0.5),
-                rate_q1: quantile(&rates, 0.25),
-                rate_q3: quantile(&rates, 0.75),
+                rate_median: median,
+                rate_q1: q1,
+                rate_q3: q3,
                 rate_min: rmin,
                 rate_max: rmax,
-                pooled_rate: if n > 0 { k as f64 / n as f64 } else { 0.0 },
-                pooled_ci95: [lo, hi],
+                pooled_rate: pooled,
+                pooled_ci95: ci,
                 paper: c.paper,
                 paper_in_range: c.paper.map(|[pk, pn]| {
                     let p = pk as f64 / pn as f64;
@@ -585,4 +578,192 @@ fn draws_figure(result: &DrawsResult, plan: &TunnelPlan, examples: &[Example]) -
         ),
         &panels,
     )
+}
+
+/// One controller of a rehearsal over the draws.
+#[derive(Debug, Clone, Serialize)]
+pub struct RehearsedDraws {
+    /// The controller: `gp`, `pmoth`, `casting` or `external`.
+    pub controller: String,
+    /// Successes in each draw.
+    pub successes: Vec<u64>,
+    /// Trials counted in each draw.
+    pub trials: Vec<u64>,
+    /// Median rate over the draws.
+    pub rate_median: f64,
+    /// First quartile.
+    pub rate_q1: f64,
+    /// Third quartile.
+    pub rate_q3: f64,
+    /// Smallest rate.
+    pub rate_min: f64,
+    /// Largest rate.
+    pub rate_max: f64,
+    /// All draws' successes over all their trials.
+    pub pooled_rate: f64,
+    /// Its 95 % Wilson interval.
+    pub pooled_ci95: [f64; 2],
+    /// The paper's real-robot rate, when it ran this controller.
+    pub paper_rate: Option<f64>,
+    /// Whether the paper's rate lies within the draws' range.
+    pub paper_in_range: Option<bool>,
+}
+
+/// A rehearsal over the draws: `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RehearsalDrawsResult {
+    /// Always `cpt-arena-rehearsal-draws`.
+    pub format: &'static str,
+    /// Trials per controller and draw.
+    pub trials: u64,
+    /// The master seed.
+    pub master_seed: u64,
+    /// Every draw, with its model's own statistics.
+    pub draws: Vec<Draw>,
+    /// Every controller over the draws.
+    pub controllers: Vec<RehearsedDraws>,
+}
+
+/// The spread of rates over draws: (median, q1, q3, min, max, pooled, pooled 95 % interval).
+fn spread(per: &[(u64, u64)]) -> (f64, f64, f64, f64, f64, f64, [f64; 2]) {
+    let mut rates: Vec<f64> = per
+        .iter()
+        .map(|&(k, n)| if n > 0 { k as f64 / n as f64 } else { 0.0 })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    let (k, n) = per.iter().fold((0, 0), |(a, b), &(k, n)| (a + k, b + n));
+    let (lo, hi) = wilson_interval(k, n, Z_95);
+    (
+        quantile(&rates, 0.5),
+        quantile(&rates, 0.25),
+        quantile(&rates, 0.75),
+        rates.first().copied().unwrap_or(f64::NAN),
+        rates.last().copied().unwrap_or(f64::NAN),
+        if n > 0 { k as f64 / n as f64 } else { 0.0 },
+        [lo, hi],
+    )
+}
+
+/// Runs the rehearsal `spec` once per draw, with the draw's model (`spec.model` and `spec.out`
+/// replaced: `DRAW/rehearsal/`, a normal rehearsal directory with its figure), and writes the
+/// table over the draws (`table.csv`, `summary.json`) into `out`. Every controller runs in
+/// every draw (the GP against P-Moth on the same seeds, as a single rehearsal does).
+pub fn run_rehearsal_draws(
+    spec: &crate::experiment::rehearse::RehearsalSpec,
+    draws: Vec<Draw>,
+    out: &Path,
+    stop: std::sync::Arc<AtomicBool>,
+    progress: &mut dyn BatchProgress,
+) -> Result<
+    (
+        RehearsalDrawsResult,
+        Vec<crate::experiment::rehearse::Rehearsal>,
+    ),
+    RehearsalDrawsError,
+> {
+    use crate::experiment::rehearse::RehearsalPlan;
+    let mut rehearsals = Vec::new();
+    for draw in &draws {
+        let mut s = spec.clone();
+        s.model = Some(draw.model.clone());
+        s.out = draw.dir.join("rehearsal");
+        let plan = RehearsalPlan::new(s)?.with_interrupt(stop.clone());
+        rehearsals.push(plan.run(progress, &stop)?);
+    }
+    let controllers: Vec<RehearsedDraws> = rehearsals
+        .first()
+        .map(|r| r.results.as_slice())
+        .unwrap_or_default()
+        .iter()
+        .map(|r0| {
+            let per: Vec<(u64, u64)> = rehearsals
+                .iter()
+                .filter_map(|r| r.results.iter().find(|x| x.controller == r0.controller))
+                .map(|x| (x.summary.successes, x.summary.n))
+                .collect();
+            let (median, q1, q3, min, max, pooled, ci) = spread(&per);
+            let paper_rate = r0.paper.map(|p| p.rate);
+            RehearsedDraws {
+                controller: r0.controller.to_string(),
+                successes: per.iter().map(|p| p.0).collect(),
+                trials: per.iter().map(|p| p.1).collect(),
+                rate_median: median,
+                rate_q1: q1,
+                rate_q3: q3,
+                rate_min: min,
+                rate_max: max,
+                pooled_rate: pooled,
+                pooled_ci95: ci,
+                paper_rate,
+                paper_in_range: paper_rate.map(|p| (min..=max).contains(&p)),
+            }
+        })
+        .collect();
+    let result = RehearsalDrawsResult {
+        format: "cpt-arena-rehearsal-draws",
+        trials: spec.trials,
+        master_seed: spec.master_seed,
+        draws,
+        controllers,
+    };
+    let mut csv = crate::util::CsvText::new([
+        "controller",
+        "draws",
+        "trials_per_draw",
+        "rate_median",
+        "rate_q1",
+        "rate_q3",
+        "rate_min",
+        "rate_max",
+        "pooled_successes",
+        "pooled_trials",
+        "pooled_rate",
+        "pooled_ci_low",
+        "pooled_ci_high",
+        "paper_rate",
+        "paper_in_range",
+        "successes_per_draw",
+    ]);
+    let f4 = |v: f64| format!("{v:.4}");
+    for c in &result.controllers {
+        csv.row([
+            c.controller.clone(),
+            c.successes.len().to_string(),
+            result.trials.to_string(),
+            f4(c.rate_median),
+            f4(c.rate_q1),
+            f4(c.rate_q3),
+            f4(c.rate_min),
+            f4(c.rate_max),
+            c.successes.iter().sum::<u64>().to_string(),
+            c.trials.iter().sum::<u64>().to_string(),
+            f4(c.pooled_rate),
+            f4(c.pooled_ci95[0]),
+            f4(c.pooled_ci95[1]),
+            c.paper_rate.map_or(String::new(), f4),
+            c.paper_in_range.map_or(String::new(), |b| b.to_string()),
+            c.successes
+                .iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join(" "),
+        ]);
+    }
+    write_result(&out.join("table.csv"), csv.into_string().as_bytes())?;
+    let mut json = serde_json::to_string_pretty(&result).expect("serialisable");
+    json.push('\n');
+    write_result(&out.join("summary.json"), json.as_bytes())?;
+    Ok((result, rehearsals))
+}
+
+/// Why a rehearsal over the draws could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RehearsalDrawsError {
+    /// A draw's rehearsal failed or was interrupted.
+    #[error(transparent)]
+    Rehearsal(#[from] crate::experiment::rehearse::RehearsalError),
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
 }

@@ -39,6 +39,7 @@ mod regression_gate;
 mod sensor_dynamics;
 mod special_files;
 mod stats_scipy;
+mod training_draws;
 mod trial_digests;
 mod trial_gp;
 mod tunnel;

@@ -1,0 +1,79 @@
+//! `rehearse --training-draws`: the rehearsal with each draw's model, the spread over draws.
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use cpt_arena::dataset::{BuildOptions, SynthOptions};
+use cpt_arena::experiment::draws::{make_draws, run_rehearsal_draws};
+use cpt_arena::experiment::rehearse::RehearsalSpec;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Two draws of a small synthetic experiment: each draw a normal rehearsal directory run with
+/// its own model, the table giving every controller's successes per draw; the model-free
+/// controllers get the same count in each draw (the same seeds), and the table is the same for
+/// one thread and two.
+#[test]
+fn a_rehearsal_over_draws_runs_each_model_on_the_same_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = SynthOptions {
+        moths: 2,
+        trials_per_moth: 2,
+        build: BuildOptions {
+            max_rows: 120,
+            ..BuildOptions::default()
+        },
+        ..SynthOptions::default()
+    };
+    let go = |name: &str, jobs: usize| {
+        let out = dir.path().join(name);
+        let training = root().join("arenas/tunnel-open.toml");
+        let draws = make_draws(&training, &out.join("draws"), 1, 2, &base, &mut ()).unwrap();
+        let spec = RehearsalSpec {
+            arena: root().join("arenas/robot-open.toml"),
+            robot: root().join("robots/mecanum.urdf"),
+            model: None,
+            scale: None,
+            trials: 3,
+            master_seed: 1,
+            jobs: Some(jobs),
+            out: out.clone(),
+            external: None,
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let (result, rehearsals) = run_rehearsal_draws(&spec, draws, &out, stop, &mut ()).unwrap();
+        (out, result, rehearsals)
+    };
+    let (one, result, rehearsals) = go("one", 1);
+    let (two, _, _) = go("two", 2);
+    let read = |p: PathBuf| std::fs::read(p).unwrap();
+    assert_eq!(read(one.join("table.csv")), read(two.join("table.csv")));
+    assert_eq!(rehearsals.len(), 2);
+    for k in 0..2 {
+        let d = one.join(format!("draws/draw{k}/rehearsal"));
+        assert!(d.join("gp/trials.jsonl").is_file() && d.join("rehearsal.svg").is_file());
+        // the draw's GP batch ran with the draw's model
+        let exp: serde_json::Value =
+            serde_json::from_slice(&read(d.join("gp/experiment.json"))).unwrap();
+        let model = exp["inputs"]["model"]["path"].as_str().unwrap();
+        assert!(model.ends_with(&format!("draw{k}/model.json")), "{model}");
+    }
+    let names: Vec<&str> = result
+        .controllers
+        .iter()
+        .map(|c| c.controller.as_str())
+        .collect();
+    assert_eq!(names, ["gp", "pmoth", "casting"]);
+    for c in &result.controllers {
+        assert_eq!(c.successes.len(), 2);
+        if c.controller != "gp" {
+            assert_eq!(c.successes[0], c.successes[1], "{c:?}");
+            assert_eq!(c.rate_min, c.rate_max);
+        }
+        assert!(c.rate_min <= c.rate_median && c.rate_median <= c.rate_max);
+    }
+    let gp = &result.controllers[0];
+    assert_eq!(gp.paper_rate, Some(0.6));
+}
