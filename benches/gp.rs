@@ -5,6 +5,12 @@
 //! Prints, per N: fit time, single exact prediction with std, the fast (low-rank) prediction
 //! with its measured error, and a batch of 1000 with std, each with the ratio
 //! sklearn time / our time (> 1: we are faster).
+//!
+//! Then the fit on the moths' own mirrored rows (`cargo bench --bench gp -- mirrored` for that
+//! part alone): the shipped pipeline's recordings built with mirror images at N = 1500, 3000 and
+//! 6000 rows, fitted here and by scikit-learn (`benches/sklearn_fit.py`, run in the same command
+//! on the same CSV, with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset so OpenBLAS picks its best
+//! kernel), side by side.
 use std::path::Path;
 use std::time::Instant;
 
@@ -26,10 +32,20 @@ fn main() {
         .skip(1)
         .filter_map(|a| a.parse().ok())
         .collect();
+    let mirrored_only = std::env::args().any(|a| a == "mirrored");
+    if !mirrored_only {
+        engine_table(&sk, &x, d, &y, &q, &args);
+    }
+    if args.is_empty() {
+        mirrored_fits();
+    }
+}
+
+fn engine_table(sk: &serde_json::Value, x: &[f64], d: usize, y: &[f64], q: &[f64], args: &[usize]) {
     let sizes = if args.is_empty() {
         vec![500, 1000, 2000, 4000]
     } else {
-        args
+        args.to_vec()
     };
     println!(
         "{:>5} | {:>22} | {:>9} | {:>24} | {:>26} | {:>18} | {:>13} {:>9} {:>8}",
@@ -155,4 +171,75 @@ fn main() {
             f("batch1000_predict_std_s") / batch_s,
         );
     }
+}
+
+/// Our fit against scikit-learn's on the moths' mirrored rows at N = 1500, 3000 and 6000.
+fn mirrored_fits() {
+    use cpt_arena::arena::Arena;
+    use cpt_arena::dataset::{self, BuildOptions, SynthOptions};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let arena_path = root.join("arenas/tunnel-open.toml");
+    let arena = Arena::load(&arena_path).unwrap();
+    let tmp = std::env::temp_dir().join(format!("cpt-arena-bench-gp-{}", std::process::id()));
+    dataset::synth(&arena, &arena_path, &tmp, &SynthOptions::default()).unwrap();
+    let recordings = dataset::read_recordings_dir(&tmp.join("recordings"), &arena).unwrap();
+    println!();
+    println!(
+        "moths' mirrored rows (dataset synth seed 1, each row with its image), fit with all cores:"
+    );
+    println!(
+        "{:>5} | {:>26} | {:>22} | {:>22}",
+        "N", "fit s (sklearn/ours)", "LML sklearn / ours", "length scale sk / ours"
+    );
+    for n in [1500, 3000, 6000] {
+        let opts = BuildOptions {
+            max_rows: n,
+            mirror: true,
+            ..BuildOptions::default()
+        };
+        let built = dataset::build_training(&arena, &recordings, &opts).unwrap();
+        let csv = tmp.join(format!("mirrored-{n}.csv"));
+        std::fs::write(&csv, dataset::rows::training_csv(&built.rows)).unwrap();
+        let (x, d, y) = io::read_training_csv(&csv).unwrap();
+        let t0 = Instant::now();
+        let model = GpModel::fit(
+            &x,
+            d,
+            &y,
+            &FitOptions {
+                par: Par::rayon(0),
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
+        let ours = t0.elapsed().as_secs_f64();
+        let sk = std::process::Command::new("python3")
+            .arg(root.join("benches/sklearn_fit.py"))
+            .arg(&csv)
+            .env_remove("OPENBLAS_CORETYPE")
+            .env_remove("OPENBLAS_L2_SIZE")
+            .output();
+        let sk: Option<serde_json::Value> = sk
+            .ok()
+            .filter(|o| o.status.success())
+            .and_then(|o| serde_json::from_slice(&o.stdout).ok());
+        let ls = model.kernel().length_scales[0];
+        match sk {
+            Some(s) => {
+                let fit = s["fit_s"].as_f64().unwrap();
+                let sk_ls = s["theta"][1].as_f64().unwrap().exp();
+                println!(
+                    "{n:>5} | {fit:>8.2} / {ours:>6.2} = {:>5.1}x | {:>10.2} / {:>9.2} | {sk_ls:>10.4} / {ls:>9.4}",
+                    fit / ours,
+                    s["lml"].as_f64().unwrap(),
+                    model.log_marginal_likelihood()
+                );
+            }
+            None => println!(
+                "{n:>5} | {:>8} / {ours:>6.2}          | scikit-learn not available (pip install scikit-learn==1.9.1)",
+                "-"
+            ),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
 }
