@@ -117,7 +117,7 @@ fn engine_table(sk: &serde_json::Value, x: &[f64], d: usize, y: &[f64], q: &[f64
         let mut exact = Vec::new();
         let batch_s = best_of(3, || {
             let t0 = Instant::now();
-            exact = model.predict_batch(&q, Par::rayon(0)).unwrap();
+            exact = model.predict_batch(q, Par::rayon(0)).unwrap();
             t0.elapsed().as_secs_f64()
         });
         eprintln!(
