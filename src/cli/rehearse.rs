@@ -168,41 +168,24 @@ fn run_draws(
         result.master_seed
     )?;
     outln!()?;
-    for d in &result.draws {
-        let e = &d.explains;
-        outln!(
-            "draw {} (dataset synth --seed {}): {}; LOO R^2 dx {:.3}; steady mean dy {:.1} % of sd(dx)",
-            d.meta.index,
-            d.meta.seed,
-            e.kernel,
-            e.loo_r2.outputs[0],
-            100.0 * e.steady_drift.max_ratio
-        )?;
-    }
+    super::tunnel::print_draw_models(&result.draws)?;
     outln!()?;
     outln!(
         "controller  median  quartiles      range          pooled (95 % CI)        paper  in range  per draw"
     )?;
     for c in &result.controllers {
-        let pct = |v: f64| format!("{:.0}", 100.0 * v);
         outln!(
-            "{:<10}  {:>4} %  {:>3}-{:<3} %      {:>3}-{:<3} %      {:>5.1} % ({:.1}-{:.1})  {:<5}  {:<8}  {}",
+            "{:<10}  {}  {:<5}  {:<8}  {}",
             c.controller,
-            pct(c.rate_median),
-            pct(c.rate_q1),
-            pct(c.rate_q3),
-            pct(c.rate_min),
-            pct(c.rate_max),
-            100.0 * c.pooled_rate,
-            100.0 * c.pooled_ci95[0],
-            100.0 * c.pooled_ci95[1],
+            super::tunnel::spread_columns(&c.spread),
             c.paper_rate
                 .map_or("-".into(), |p| format!("{:.0} %", 100.0 * p)),
             c.paper_in_range
                 .map_or("-", |b| if b { "yes" } else { "no" }),
-            c.successes
+            c.spread
+                .successes
                 .iter()
-                .zip(&c.trials)
+                .zip(&c.spread.trials)
                 .map(|(k, n)| format!("{k}/{n}"))
                 .collect::<Vec<_>>()
                 .join(" ")

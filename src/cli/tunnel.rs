@@ -9,7 +9,7 @@ use cpt_arena::experiment::DEFAULT_MODEL;
 const TRAINING_ARENA: &str = "arenas/tunnel-open.toml";
 use cpt_arena::dataset::SynthOptions;
 use cpt_arena::experiment::batch::{BatchProgress, Shard};
-use cpt_arena::experiment::draws::{DrawsError, make_draws, run_tunnel_draws};
+use cpt_arena::experiment::draws::{Draw, DrawsError, Spread, make_draws, run_tunnel_draws};
 use cpt_arena::experiment::tunnel::{
     OdourMode, TunnelEnv, TunnelError, TunnelPlan, TunnelSpec, paper_figure,
 };
@@ -185,7 +185,44 @@ fn run_draws(
         out.display()
     )?;
     outln!()?;
-    for d in &result.draws {
+    print_draw_models(&result.draws)?;
+    outln!()?;
+    outln!(
+        "env  start           controller  median  quartiles      range          pooled (95 % CI)        paper  in range  GP above both"
+    )?;
+    for c in &result.cells {
+        outln!(
+            "{}    ({:+.2}, {:+.2})  {:<10}  {}  {:<5}  {:<8}  {}",
+            c.env_letter,
+            c.start_xy_m[0],
+            c.start_xy_m[1],
+            c.controller,
+            spread_columns(&c.spread),
+            c.paper.map_or("-".into(), |[k, n]| format!(
+                "{:.0} %",
+                100.0 * k as f64 / n as f64
+            )),
+            c.paper_in_range
+                .map_or("-", |b| if b { "yes" } else { "no" }),
+            c.above_strategies_in.map_or("-".into(), |k| format!(
+                "{k} of {}",
+                c.spread.successes.len()
+            )),
+        )?;
+    }
+    outln!("(P-Moth and Casting do not use the model: they ran once, with draw 0.)")?;
+    outln!(
+        "Table: {}, {}; figure: {}",
+        out.join("table.csv").display(),
+        out.join("summary.json").display(),
+        out.join("tunnel.svg").display()
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Each draw's seed and its model's own statistics, one line each.
+pub(super) fn print_draw_models(draws: &[Draw]) -> Result<(), super::output::StdoutError> {
+    for d in draws {
         let e = &d.explains;
         outln!(
             "draw {} (dataset synth --seed {}): {}; LOO R^2 dx {:.3}, dy {:.3}; steady mean dy {:.1} % of sd(dx)",
@@ -197,42 +234,22 @@ fn run_draws(
             100.0 * e.steady_drift.max_ratio
         )?;
     }
-    outln!()?;
-    outln!(
-        "env  start           controller  median  quartiles      range          pooled (95 % CI)        paper  in range  GP above both"
-    )?;
-    for c in &result.cells {
-        let pct = |v: f64| format!("{:.0}", 100.0 * v);
-        outln!(
-            "{}    ({:+.2}, {:+.2})  {:<10}  {:>4} %  {:>3}-{:<3} %      {:>3}-{:<3} %      {:>5.1} % ({:.1}-{:.1})  {:<5}  {:<8}  {}",
-            c.env_letter,
-            c.start_xy_m[0],
-            c.start_xy_m[1],
-            c.controller,
-            pct(c.rate_median),
-            pct(c.rate_q1),
-            pct(c.rate_q3),
-            pct(c.rate_min),
-            pct(c.rate_max),
-            100.0 * c.pooled_rate,
-            100.0 * c.pooled_ci95[0],
-            100.0 * c.pooled_ci95[1],
-            c.paper.map_or("-".into(), |[k, n]| format!(
-                "{:.0} %",
-                100.0 * k as f64 / n as f64
-            )),
-            c.paper_in_range
-                .map_or("-", |b| if b { "yes" } else { "no" }),
-            c.above_strategies_in
-                .map_or("-".into(), |k| format!("{k} of {}", c.successes.len())),
-        )?;
-    }
-    outln!("(P-Moth and Casting do not use the model: they ran once, with draw 0.)")?;
-    outln!(
-        "Table: {}, {}; figure: {}",
-        out.join("table.csv").display(),
-        out.join("summary.json").display(),
-        out.join("tunnel.svg").display()
-    )?;
-    Ok(ExitCode::SUCCESS)
+    Ok(())
+}
+
+/// The median, quartiles, range and pooled rate of a spread, as the draws' tables print them
+/// (under "median  quartiles      range          pooled (95 % CI)").
+pub(super) fn spread_columns(s: &Spread) -> String {
+    let pct = |v: f64| format!("{:.0}", 100.0 * v);
+    format!(
+        "{:>4} %  {:>3}-{:<3} %      {:>3}-{:<3} %      {:>5.1} % ({:.1}-{:.1})",
+        pct(s.rate_median),
+        pct(s.rate_q1),
+        pct(s.rate_q3),
+        pct(s.rate_min),
+        pct(s.rate_max),
+        100.0 * s.pooled_rate,
+        100.0 * s.pooled_ci95[0],
+        100.0 * s.pooled_ci95[1]
+    )
 }

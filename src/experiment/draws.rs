@@ -302,24 +302,9 @@ pub struct DrawCell {
     pub controller: String,
     /// Whether the controller uses the model (else it ran once, not once per draw).
     pub uses_model: bool,
-    /// Successes in each draw (one value for a controller that does not use the model).
-    pub successes: Vec<u64>,
-    /// Trials counted in each draw.
-    pub trials: Vec<u64>,
-    /// Median, first and third quartiles, smallest and largest rate over the draws.
-    pub rate_median: f64,
-    /// First quartile of the rates.
-    pub rate_q1: f64,
-    /// Third quartile of the rates.
-    pub rate_q3: f64,
-    /// Smallest rate.
-    pub rate_min: f64,
-    /// Largest rate.
-    pub rate_max: f64,
-    /// Successes over trials of all draws together, with its 95 % Wilson interval.
-    pub pooled_rate: f64,
-    /// The pooled rate's 95 % Wilson interval.
-    pub pooled_ci95: [f64; 2],
+    /// The rates over the draws (one draw for a controller that does not use the model).
+    #[serde(flatten)]
+    pub spread: Spread,
     /// The paper's figure for the cell, when its text gives one: (successes, trials).
     pub paper: Option<[u64; 2]>,
     /// Whether the paper's rate lies within the draws' range.
@@ -423,7 +408,7 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
                 .filter_map(|r| r.cells.iter().find(same))
                 .map(|r| (r.successes, r.n))
                 .collect();
-            let (median, q1, q3, rmin, rmax, pooled, ci) = spread(&per);
+            let spread = Spread::of(&per);
             DrawCell {
                 env: c.env.clone(),
                 env_letter: c.env_letter.clone(),
@@ -431,22 +416,13 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
                 start_xy_m: c.start_xy_m,
                 controller: c.controller.to_string(),
                 uses_model: c.controller == "gp",
-                successes: per.iter().map(|p| p.0).collect(),
-                trials: per.iter().map(|p| p.1).collect(),
-                rate_median: median,
-                rate_q1: q1,
-                rate_q3: q3,
-                rate_min: rmin,
-                rate_max: rmax,
-                pooled_rate: pooled,
-                pooled_ci95: ci,
                 paper: c.paper,
-                paper_in_range: c.paper.map(|[pk, pn]| {
-                    let p = pk as f64 / pn as f64;
-                    (rmin..=rmax).contains(&p)
-                }),
+                paper_in_range: c
+                    .paper
+                    .map(|[pk, pn]| spread.contains(pk as f64 / pn as f64)),
                 above_strategies_in: None,
                 sinuosity_first_draw: c.sinuosity,
+                spread,
             }
         })
         .collect();
@@ -454,7 +430,7 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
     let others: Vec<(String, usize, f64)> = cells
         .iter()
         .filter(|c| !c.uses_model)
-        .map(|c| (c.env.clone(), c.start, rate_of(c, 0)))
+        .map(|c| (c.env.clone(), c.start, c.spread.rate(0)))
         .collect();
     for c in cells.iter_mut().filter(|c| c.uses_model) {
         let best_other = others
@@ -462,78 +438,43 @@ fn aggregate(results: &[TunnelResult]) -> Vec<DrawCell> {
             .filter(|o| o.0 == c.env && o.1 == c.start)
             .map(|o| o.2)
             .fold(f64::NEG_INFINITY, f64::max);
-        let above = (0..c.successes.len())
-            .filter(|&d| rate_of(c, d) > best_other)
+        let above = (0..c.spread.successes.len())
+            .filter(|&d| c.spread.rate(d) > best_other)
             .count();
         c.above_strategies_in = Some(above);
     }
     cells
 }
 
-fn rate_of(c: &DrawCell, d: usize) -> f64 {
-    if c.trials[d] > 0 {
-        c.successes[d] as f64 / c.trials[d] as f64
-    } else {
-        0.0
-    }
-}
-
 /// `table.csv` over the draws: one row per cell (rates 0..1).
 pub fn draws_csv(result: &DrawsResult) -> Vec<u8> {
-    let mut csv = crate::util::CsvText::new([
-        "env",
-        "start",
-        "x_m",
-        "y_m",
-        "controller",
-        "draws",
-        "trials_per_draw",
-        "rate_median",
-        "rate_q1",
-        "rate_q3",
-        "rate_min",
-        "rate_max",
-        "pooled_successes",
-        "pooled_trials",
-        "pooled_rate",
-        "pooled_ci_low",
-        "pooled_ci_high",
+    let head = ["env", "start", "x_m", "y_m", "controller"];
+    let tail = [
         "paper_rate",
         "paper_in_range",
         "above_strategies_in",
         "successes_per_draw",
-    ]);
-    let f4 = |v: f64| format!("{v:.4}");
+    ];
+    let mut csv = crate::util::CsvText::new(head.into_iter().chain(SPREAD_COLUMNS).chain(tail));
     for c in &result.cells {
-        csv.row([
+        let mut row = vec![
             c.env.clone(),
             c.start.to_string(),
             c.start_xy_m[0].to_string(),
             c.start_xy_m[1].to_string(),
             c.controller.clone(),
-            c.successes.len().to_string(),
-            result.trials.to_string(),
-            f4(c.rate_median),
-            f4(c.rate_q1),
-            f4(c.rate_q3),
-            f4(c.rate_min),
-            f4(c.rate_max),
-            c.successes.iter().sum::<u64>().to_string(),
-            c.trials.iter().sum::<u64>().to_string(),
-            f4(c.pooled_rate),
-            f4(c.pooled_ci95[0]),
-            f4(c.pooled_ci95[1]),
-            c.paper
-                .map_or(String::new(), |[k, n]| f4(k as f64 / n as f64)),
+        ];
+        row.extend(c.spread.csv_fields(result.trials));
+        row.extend([
+            c.paper.map_or(String::new(), |[k, n]| {
+                format!("{:.4}", k as f64 / n as f64)
+            }),
             c.paper_in_range.map_or(String::new(), |b| b.to_string()),
             c.above_strategies_in
                 .map_or(String::new(), |k| k.to_string()),
-            c.successes
-                .iter()
-                .map(u64::to_string)
-                .collect::<Vec<_>>()
-                .join(" "),
+            c.spread.per_draw(),
         ]);
+        csv.row(row);
     }
     csv.into_string().into_bytes()
 }
@@ -558,11 +499,13 @@ fn draws_figure(result: &DrawsResult, plan: &TunnelPlan, examples: &[Example]) -
                 .map(|c| TunnelCellBars {
                     start: c.start,
                     controller: &c.controller,
-                    rate: c.pooled_rate,
-                    rate_ci95: c.pooled_ci95,
+                    rate: c.spread.pooled_rate,
+                    rate_ci95: c.spread.pooled_ci95,
                     paper: c.paper,
                     sinuosity: c.sinuosity_first_draw,
-                    draws: (0..c.successes.len()).map(|d| rate_of(c, d)).collect(),
+                    draws: (0..c.spread.successes.len())
+                        .map(|d| c.spread.rate(d))
+                        .collect(),
                 })
                 .collect(),
             map: (&example.grid, &example.map),
@@ -585,24 +528,9 @@ fn draws_figure(result: &DrawsResult, plan: &TunnelPlan, examples: &[Example]) -
 pub struct RehearsedDraws {
     /// The controller: `gp`, `pmoth`, `casting` or `external`.
     pub controller: String,
-    /// Successes in each draw.
-    pub successes: Vec<u64>,
-    /// Trials counted in each draw.
-    pub trials: Vec<u64>,
-    /// Median rate over the draws.
-    pub rate_median: f64,
-    /// First quartile.
-    pub rate_q1: f64,
-    /// Third quartile.
-    pub rate_q3: f64,
-    /// Smallest rate.
-    pub rate_min: f64,
-    /// Largest rate.
-    pub rate_max: f64,
-    /// All draws' successes over all their trials.
-    pub pooled_rate: f64,
-    /// Its 95 % Wilson interval.
-    pub pooled_ci95: [f64; 2],
+    /// The rates over the draws.
+    #[serde(flatten)]
+    pub spread: Spread,
     /// The paper's real-robot rate, when it ran this controller.
     pub paper_rate: Option<f64>,
     /// Whether the paper's rate lies within the draws' range.
@@ -624,25 +552,111 @@ pub struct RehearsalDrawsResult {
     pub controllers: Vec<RehearsedDraws>,
 }
 
-/// The spread of rates over draws: (median, q1, q3, min, max, pooled, pooled 95 % interval).
-fn spread(per: &[(u64, u64)]) -> (f64, f64, f64, f64, f64, f64, [f64; 2]) {
-    let mut rates: Vec<f64> = per
-        .iter()
-        .map(|&(k, n)| if n > 0 { k as f64 / n as f64 } else { 0.0 })
-        .collect();
-    rates.sort_by(f64::total_cmp);
-    let (k, n) = per.iter().fold((0, 0), |(a, b), &(k, n)| (a + k, b + n));
-    let (lo, hi) = wilson_interval(k, n, Z_95);
-    (
-        quantile(&rates, 0.5),
-        quantile(&rates, 0.25),
-        quantile(&rates, 0.75),
-        rates.first().copied().unwrap_or(f64::NAN),
-        rates.last().copied().unwrap_or(f64::NAN),
-        if n > 0 { k as f64 / n as f64 } else { 0.0 },
-        [lo, hi],
-    )
+/// Rates over the draws: each draw's successes and trials, their quantiles and the pooled rate
+/// (flattened into the cell's JSON).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Spread {
+    /// Successes in each draw.
+    pub successes: Vec<u64>,
+    /// Trials counted in each draw.
+    pub trials: Vec<u64>,
+    /// Median rate over the draws.
+    pub rate_median: f64,
+    /// First quartile (linear between order statistics).
+    pub rate_q1: f64,
+    /// Third quartile.
+    pub rate_q3: f64,
+    /// Smallest rate.
+    pub rate_min: f64,
+    /// Largest rate.
+    pub rate_max: f64,
+    /// All draws' successes over all their trials.
+    pub pooled_rate: f64,
+    /// Its 95 % Wilson interval.
+    pub pooled_ci95: [f64; 2],
 }
+
+impl Spread {
+    /// The spread of `(successes, trials)` per draw.
+    pub fn of(per: &[(u64, u64)]) -> Spread {
+        let mut rates: Vec<f64> = per
+            .iter()
+            .map(|&(k, n)| if n > 0 { k as f64 / n as f64 } else { 0.0 })
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        let (k, n) = per.iter().fold((0, 0), |(a, b), &(k, n)| (a + k, b + n));
+        let (lo, hi) = wilson_interval(k, n, Z_95);
+        Spread {
+            successes: per.iter().map(|p| p.0).collect(),
+            trials: per.iter().map(|p| p.1).collect(),
+            rate_median: quantile(&rates, 0.5),
+            rate_q1: quantile(&rates, 0.25),
+            rate_q3: quantile(&rates, 0.75),
+            rate_min: rates.first().copied().unwrap_or(f64::NAN),
+            rate_max: rates.last().copied().unwrap_or(f64::NAN),
+            pooled_rate: if n > 0 { k as f64 / n as f64 } else { 0.0 },
+            pooled_ci95: [lo, hi],
+        }
+    }
+
+    /// Draw `d`'s rate.
+    pub fn rate(&self, d: usize) -> f64 {
+        if self.trials[d] > 0 {
+            self.successes[d] as f64 / self.trials[d] as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Whether `rate` lies within the draws' range.
+    pub fn contains(&self, rate: f64) -> bool {
+        (self.rate_min..=self.rate_max).contains(&rate)
+    }
+
+    /// The CSV columns of [`SPREAD_COLUMNS`].
+    fn csv_fields(&self, trials_per_draw: u64) -> Vec<String> {
+        let f4 = |v: f64| format!("{v:.4}");
+        vec![
+            self.successes.len().to_string(),
+            trials_per_draw.to_string(),
+            f4(self.rate_median),
+            f4(self.rate_q1),
+            f4(self.rate_q3),
+            f4(self.rate_min),
+            f4(self.rate_max),
+            self.successes.iter().sum::<u64>().to_string(),
+            self.trials.iter().sum::<u64>().to_string(),
+            f4(self.pooled_rate),
+            f4(self.pooled_ci95[0]),
+            f4(self.pooled_ci95[1]),
+        ]
+    }
+
+    /// Successes per draw, space-separated (the last CSV column).
+    fn per_draw(&self) -> String {
+        self.successes
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// The CSV columns a [`Spread`] writes, in order.
+const SPREAD_COLUMNS: [&str; 12] = [
+    "draws",
+    "trials_per_draw",
+    "rate_median",
+    "rate_q1",
+    "rate_q3",
+    "rate_min",
+    "rate_max",
+    "pooled_successes",
+    "pooled_trials",
+    "pooled_rate",
+    "pooled_ci_low",
+    "pooled_ci_high",
+];
 
 /// Runs the rehearsal `spec` once per draw, with the draw's model (`spec.model` and `spec.out`
 /// replaced: `DRAW/rehearsal/`, a normal rehearsal directory with its figure), and writes the
@@ -681,21 +695,13 @@ pub fn run_rehearsal_draws(
                 .filter_map(|r| r.results.iter().find(|x| x.controller == r0.controller))
                 .map(|x| (x.summary.successes, x.summary.n))
                 .collect();
-            let (median, q1, q3, min, max, pooled, ci) = spread(&per);
+            let spread = Spread::of(&per);
             let paper_rate = r0.paper.map(|p| p.rate);
             RehearsedDraws {
                 controller: r0.controller.to_string(),
-                successes: per.iter().map(|p| p.0).collect(),
-                trials: per.iter().map(|p| p.1).collect(),
-                rate_median: median,
-                rate_q1: q1,
-                rate_q3: q3,
-                rate_min: min,
-                rate_max: max,
-                pooled_rate: pooled,
-                pooled_ci95: ci,
                 paper_rate,
-                paper_in_range: paper_rate.map(|p| (min..=max).contains(&p)),
+                paper_in_range: paper_rate.map(|p| spread.contains(p)),
+                spread,
             }
         })
         .collect();
@@ -706,48 +712,21 @@ pub fn run_rehearsal_draws(
         draws,
         controllers,
     };
-    let mut csv = crate::util::CsvText::new([
-        "controller",
-        "draws",
-        "trials_per_draw",
-        "rate_median",
-        "rate_q1",
-        "rate_q3",
-        "rate_min",
-        "rate_max",
-        "pooled_successes",
-        "pooled_trials",
-        "pooled_rate",
-        "pooled_ci_low",
-        "pooled_ci_high",
-        "paper_rate",
-        "paper_in_range",
-        "successes_per_draw",
-    ]);
-    let f4 = |v: f64| format!("{v:.4}");
+    let tail = ["paper_rate", "paper_in_range", "successes_per_draw"];
+    let mut csv = crate::util::CsvText::new(
+        std::iter::once("controller")
+            .chain(SPREAD_COLUMNS)
+            .chain(tail),
+    );
     for c in &result.controllers {
-        csv.row([
-            c.controller.clone(),
-            c.successes.len().to_string(),
-            result.trials.to_string(),
-            f4(c.rate_median),
-            f4(c.rate_q1),
-            f4(c.rate_q3),
-            f4(c.rate_min),
-            f4(c.rate_max),
-            c.successes.iter().sum::<u64>().to_string(),
-            c.trials.iter().sum::<u64>().to_string(),
-            f4(c.pooled_rate),
-            f4(c.pooled_ci95[0]),
-            f4(c.pooled_ci95[1]),
-            c.paper_rate.map_or(String::new(), f4),
+        let mut row = vec![c.controller.clone()];
+        row.extend(c.spread.csv_fields(result.trials));
+        row.extend([
+            c.paper_rate.map_or(String::new(), |p| format!("{p:.4}")),
             c.paper_in_range.map_or(String::new(), |b| b.to_string()),
-            c.successes
-                .iter()
-                .map(u64::to_string)
-                .collect::<Vec<_>>()
-                .join(" "),
+            c.spread.per_draw(),
         ]);
+        csv.row(row);
     }
     write_result(&out.join("table.csv"), csv.into_string().as_bytes())?;
     let mut json = serde_json::to_string_pretty(&result).expect("serialisable");

@@ -426,23 +426,29 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
         assert_eq!(na, nb);
         assert!(ba == bb, "{na} differs between 1 and 2 threads");
     }
+    // `dataset build` of synth's recordings into `name`, as synth ran (seed 4) with `extra` flags
+    let build = |name: &str, extra: &[&str]| {
+        let csv = a.path().join(name);
+        let recordings = a.path().join("recordings");
+        let mut args = vec![
+            "dataset",
+            "build",
+            "--recordings",
+            recordings.to_str().unwrap(),
+            "--arena",
+            "arenas/tunnel-open.toml",
+            "--out",
+            csv.to_str().unwrap(),
+            "--seed",
+            "4",
+        ];
+        args.extend(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (csv, o)
+    };
     // `dataset build` on the recordings gives synth's training.csv byte for byte
-    let out = a.path().join("rebuilt.csv");
-    let o = run(&[
-        "dataset",
-        "build",
-        "--recordings",
-        a.path().join("recordings").to_str().unwrap(),
-        "--arena",
-        "arenas/tunnel-open.toml",
-        "--out",
-        out.to_str().unwrap(),
-        "--seed",
-        "4",
-        "--max-rows",
-        "200",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (out, o) = build("rebuilt.csv", &["--max-rows", "200"]);
     assert!(std::fs::read(&out).unwrap() == std::fs::read(a.path().join("training.csv")).unwrap());
     // and it lists every recording it read, so a stray CSV in the directory is seen
     let listing = String::from_utf8_lossy(&o.stdout);
@@ -492,45 +498,12 @@ fn the_pipeline_is_deterministic_and_build_reproduces_synth() {
     let mirrored = rows(&out);
     assert!(dataset::rows::are_mirror_pairs(&mirrored));
     // the paper's literal procedure is one flag away: the same recordings, no images
-    let literal = a.path().join("literal.csv");
-    let o = run(&[
-        "dataset",
-        "build",
-        "--recordings",
-        a.path().join("recordings").to_str().unwrap(),
-        "--arena",
-        "arenas/tunnel-open.toml",
-        "--out",
-        literal.to_str().unwrap(),
-        "--seed",
-        "4",
-        "--max-rows",
-        "200",
-        "--mirror=false",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (literal, _) = build("literal.csv", &["--max-rows", "200", "--mirror=false"]);
     let plain = rows(&literal);
     assert_eq!(plain.len(), 200);
     assert!(!dataset::rows::are_mirror_pairs(&plain));
     // every mirrored pair is a row of the selected trials and its image: the row cap kept pairs
-    let all_literal = a.path().join("all.csv");
-    let o = run(&[
-        "dataset",
-        "build",
-        "--recordings",
-        a.path().join("recordings").to_str().unwrap(),
-        "--arena",
-        "arenas/tunnel-open.toml",
-        "--out",
-        all_literal.to_str().unwrap(),
-        "--seed",
-        "4",
-        "--max-rows",
-        "1000000",
-        "--mirror=false",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let all = rows(&all_literal);
+    let all = rows(&build("all.csv", &["--max-rows", "1000000", "--mirror=false"]).0);
     assert!(mirrored.chunks_exact(2).all(|p| all.contains(&p[0])));
     // `train --mirror` adds images to a literal set, and refuses a set that has them already
     let m3 = a.path().join("m3.json");

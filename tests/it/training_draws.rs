@@ -67,12 +67,14 @@ fn a_rehearsal_over_draws_runs_each_model_on_the_same_seeds() {
         .collect();
     assert_eq!(names, ["gp", "pmoth", "casting"]);
     for c in &result.controllers {
-        assert_eq!(c.successes.len(), 2);
+        assert_eq!(c.spread.successes.len(), 2);
         if c.controller != "gp" {
-            assert_eq!(c.successes[0], c.successes[1], "{c:?}");
-            assert_eq!(c.rate_min, c.rate_max);
+            assert_eq!(c.spread.successes[0], c.spread.successes[1], "{c:?}");
+            assert_eq!(c.spread.rate_min, c.spread.rate_max);
         }
-        assert!(c.rate_min <= c.rate_median && c.rate_median <= c.rate_max);
+        assert!(
+            c.spread.rate_min <= c.spread.rate_median && c.spread.rate_median <= c.spread.rate_max
+        );
     }
     let gp = &result.controllers[0];
     assert_eq!(gp.paper_rate, Some(0.6));

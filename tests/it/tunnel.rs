@@ -281,11 +281,11 @@ fn training_draws_are_made_once_and_give_the_same_table_for_any_jobs() {
     assert_eq!(a.cells.len(), 9, "3 starts x 3 controllers");
     for c in &a.cells {
         let draws = if c.controller == "gp" { 2 } else { 1 };
-        assert_eq!(c.successes.len(), draws, "{c:?}");
-        assert!(c.rate_min <= c.rate_q1 && c.rate_q1 <= c.rate_median);
-        assert!(c.rate_median <= c.rate_q3 && c.rate_q3 <= c.rate_max);
-        let k: u64 = c.successes.iter().sum();
-        assert_eq!(c.pooled_rate, k as f64 / (3 * draws) as f64);
+        assert_eq!(c.spread.successes.len(), draws, "{c:?}");
+        assert!(c.spread.rate_min <= c.spread.rate_q1 && c.spread.rate_q1 <= c.spread.rate_median);
+        assert!(c.spread.rate_median <= c.spread.rate_q3 && c.spread.rate_q3 <= c.spread.rate_max);
+        let k: u64 = c.spread.successes.iter().sum();
+        assert_eq!(c.spread.pooled_rate, k as f64 / (3 * draws) as f64);
     }
     // the model-free strategies ran once, with draw 0
     assert!(one.join("draws/draw0/tunnel/open/start0/pmoth").is_dir());
