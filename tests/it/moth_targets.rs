@@ -9,8 +9,11 @@
 //!    robot-open (200 trials) the target of 20 points is not met by the mirrored model (+15):
 //!    the figures are printed, and only "better with odour than without" is asserted.
 //!
-//! Targets 3 and 4 (the GP ahead of P-Moth in the tunnel and on the robot) are not met; the
-//! README's "What the simulator does not reproduce" gives the figures and the measured reasons.
+//! 3. The blank control for each of the five training draws of `tunnel --training-draws 5`:
+//!    printed (draw 0 misses the 30 points: +24).
+//!
+//! The GP ahead of P-Moth from the tunnel's walls and on the robot is not met; the README's
+//! "What the simulator does not reproduce" gives the figures and the measured reasons.
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -147,4 +150,72 @@ fn the_gp_uses_the_odour_in_the_tunnel_and_on_the_robot() {
     let none = gp_successes(&blank("robot-open", tmp.path()), 200);
     eprintln!("robot-open, GP: {odour}/200 with odour, {none}/200 without");
     assert!(odour > none, "{odour} against {none}");
+}
+
+/// The blank control for every training draw (`tunnel --training-draws 5`'s draws, master seed
+/// 0), in tunnel A from (0.50, 0): each draw's GP with odour against the same model with no
+/// emission. The target (at least 30 points in every draw) is not met: draw 0 gets 100 against
+/// 76 (+24; its model drifts upwind in clean air), the others +72 to +100. The figures are
+/// printed, and only "better with odour than without" is asserted.
+#[test]
+#[ignore = "slow: cargo test --release --test it -- --ignored moth_targets::"]
+fn every_training_draw_uses_the_odour_in_the_tunnel() {
+    use cpt_arena::experiment::draws::make_draws;
+    let tmp = tempfile::tempdir().unwrap();
+    let draws = make_draws(
+        &root().join("arenas/tunnel-open.toml"),
+        &tmp.path().join("draws"),
+        0,
+        5,
+        &SynthOptions::default(),
+        &mut (),
+    )
+    .unwrap();
+    let blank_arena = blank("tunnel-open", tmp.path());
+    let mut found = Vec::new();
+    for d in &draws {
+        let envs = vec![
+            TunnelEnv {
+                name: "open".into(),
+                letter: "A".into(),
+                arena: root().join("arenas/tunnel-open.toml"),
+                record: None,
+            },
+            TunnelEnv {
+                name: "blank".into(),
+                letter: "A0".into(),
+                arena: blank_arena.clone(),
+                record: None,
+            },
+        ];
+        let plan = TunnelPlan::new(TunnelSpec {
+            envs,
+            trials: 100,
+            odour: OdourMode::Replay,
+            model: d.model.clone(),
+            agent: PointAgent::default(),
+            master_seed: 0,
+            jobs: None,
+            shard: Shard::WHOLE,
+            out: d.dir.join("tunnel"),
+        })
+        .unwrap()
+        .gp_only();
+        let mut quiet = |_: &str| -> Box<dyn BatchProgress> { Box::new(()) };
+        let result = plan.run(&mut quiet, &AtomicBool::new(false)).unwrap();
+        let cell = |env: &str| {
+            result
+                .cells
+                .iter()
+                .find(|c| c.env == env && c.start == 0)
+                .map(|c| c.successes)
+                .unwrap()
+        };
+        found.push((d.meta.index, cell("open"), cell("blank")));
+    }
+    eprintln!("draw, GP with odour and without (of 100), tunnel A (0.50, 0): {found:?}");
+    assert!(
+        found.iter().all(|&(_, odour, none)| odour > none),
+        "{found:?}"
+    );
 }
