@@ -199,6 +199,16 @@ pub fn run_robot(args: RobotArgs) -> anyhow::Result<ExitCode> {
     let RobotCommand::Show(args) = args.command;
     let robot = Robot::load(&args.robot)?;
     if let Some(svg) = &args.svg {
+        // Replace only a drawing: an existing file must be an SVG (not the robot's TOML or URDF).
+        if svg.exists() {
+            let text = std::fs::read(svg).unwrap_or_default();
+            if !text.starts_with(b"<svg") {
+                anyhow::bail!(
+                    "--svg {}: the file exists and is not an SVG drawing (it would be replaced); choose another file",
+                    svg.display()
+                );
+            }
+        }
         cpt_arena::util::probe_output_file(svg, 64 << 10)?;
     }
     let inf = cpt_arena::report::robot::inferred(&robot);

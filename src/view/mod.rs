@@ -50,6 +50,23 @@ pub enum ViewError {
         /// The operating system's error.
         cause: std::io::Error,
     },
+    /// `--out` names a file that `view` did not write (a batch's rows, a replay, an input): it
+    /// would be replaced.
+    #[error(
+        "--out {}: the file exists and is not a page written by `view` (it would be replaced); choose another --out",
+        .0.display()
+    )]
+    WouldReplace(PathBuf),
+    /// `--trial` names a trial the batch does not have.
+    #[error("--trial {trial}: the batch in {} has no trial {trial} (its trials: {range})", dir.display())]
+    NoSuchTrial {
+        /// The batch directory.
+        dir: PathBuf,
+        /// The trial asked for.
+        trial: u64,
+        /// The trials it has, as text.
+        range: String,
+    },
     /// A file is not what it should be.
     #[error("{}: {problem}", path.display())]
     Bad {
@@ -131,12 +148,37 @@ pub struct ViewReport {
 /// the experiment ran, a re-simulated trial that does not match its row, an unwritable page.
 pub fn write_view(dir: &Path, options: &ViewOptions) -> Result<ViewReport, ViewError> {
     let out = options.out.clone().unwrap_or_else(|| dir.join("view.html"));
+    refuse_to_replace(&out)?;
     if dir.join("trial.json").is_file() {
         write_run_view(dir, &out)
     } else if dir.join("experiment.json").is_file() {
         write_batch_view(dir, &out, options, &mut OdourCache::new())
     } else {
         write_batches_view(dir, &out, options)
+    }
+}
+
+/// The page may replace only a page: an existing `out` must be one `view` wrote (it begins
+/// with the pages' doctype), so that `--out` pointed at a batch's rows, a replay or an input
+/// file is refused instead of overwriting it.
+fn refuse_to_replace(out: &Path) -> Result<(), ViewError> {
+    if out.is_dir() {
+        return Err(ViewError::WouldReplace(out.to_path_buf()));
+    }
+    if !out.exists() {
+        return Ok(());
+    }
+    let mut head = [0u8; 15];
+    let n = std::fs::File::open(out)
+        .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
+        .map_err(|cause| ViewError::Io {
+            path: out.to_path_buf(),
+            cause,
+        })?;
+    if head[..n] == b"<!DOCTYPE html>"[..] {
+        Ok(())
+    } else {
+        Err(ViewError::WouldReplace(out.to_path_buf()))
     }
 }
 
@@ -278,9 +320,20 @@ fn write_batch_view(
     let (experiment, rows) = read_batch(dir)?;
     let summary = Summary::of(&rows, &experiment);
     let mut notes = Vec::new();
-    for t in &options.trials {
-        if !rows.iter().any(|r| r.index == *t) {
-            notes.push(format!("trial {t} is not in this batch"));
+    for &t in &options.trials {
+        if !rows.iter().any(|r| r.index == t) {
+            let range = match (
+                rows.iter().map(|r| r.index).min(),
+                rows.iter().map(|r| r.index).max(),
+            ) {
+                (Some(lo), Some(hi)) => format!("{} rows, {lo} to {hi}", rows.len()),
+                _ => "none".into(),
+            };
+            return Err(ViewError::NoSuchTrial {
+                dir: dir.to_path_buf(),
+                trial: t,
+                range,
+            });
         }
     }
     let setup = match rebuild_setup(&experiment.inputs, odours) {

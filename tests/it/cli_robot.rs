@@ -289,6 +289,22 @@ fn robot_show_says_what_was_inferred_and_where_from_and_draws_it() {
         4,
         "one rectangle per wheel"
     );
+    // the drawing replaces a drawing, never the robot's own files
+    let o = run(&["robot", "show", "--svg", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let toml = tmp.path().join("mine.toml");
+    std::fs::copy(root().join("robots/mecanum.toml"), &toml).unwrap();
+    let o = run(&["robot", "show", "--svg", toml.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("is not an SVG drawing"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read(&toml).unwrap(),
+        std::fs::read(root().join("robots/mecanum.toml")).unwrap()
+    );
     // the table names each value's source
     let o = run(&["robot", "show"]);
     assert!(o.status.success(), "{}", stderr(&o));

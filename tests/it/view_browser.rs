@@ -345,6 +345,43 @@ fn view_refuses_a_directory_it_cannot_show() {
     assert!(err.contains("not a run (trial.json), a batch"), "{err}");
 }
 
+/// An output never eats an input: `view --out` pointed at a batch's own rows or experiment is
+/// refused and leaves the file as it was, a page written before is replaced, and `--trial`
+/// past the last trial is an error (exit 2), not a page without it.
+#[test]
+fn view_refuses_to_replace_an_input_and_a_trial_it_does_not_have() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("b");
+    let d = dir.to_str().unwrap();
+    ok(&run(&[
+        "batch",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "random",
+        "--trials",
+        "2",
+        "--out",
+        d,
+    ]));
+    for input in ["trials.jsonl", "experiment.json"] {
+        let path = dir.join(input);
+        let before = std::fs::read(&path).unwrap();
+        let o = run(&["view", d, "--out", path.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{input}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("not a page written by `view`"), "{err}");
+        assert_eq!(std::fs::read(&path).unwrap(), before, "{input} untouched");
+    }
+    let page = tmp.path().join("page.html");
+    ok(&run(&["view", d, "--out", page.to_str().unwrap()]));
+    ok(&run(&["view", d, "--out", page.to_str().unwrap()]));
+    let o = run(&["view", d, "--trial", "7"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--trial 7") && err.contains("0 to 1"), "{err}");
+}
+
 #[test]
 fn a_sweep_view_links_each_point_to_its_batch_page() {
     let tmp = tempfile::tempdir().unwrap();
