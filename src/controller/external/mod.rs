@@ -104,10 +104,21 @@ impl ExternalSpec {
         }
         match &self.program {
             Program::Exec(cmd) => link::split_command(cmd).map(|_| ()),
-            Program::Connect(addr) if !addr.contains(':') => Err(format!(
-                "--connect takes HOST:PORT (for example 127.0.0.1:5555), got `{addr}`"
-            )),
-            Program::Connect(_) => Ok(()),
+            Program::Connect(addr) => {
+                let port = addr
+                    .rsplit_once(':')
+                    .filter(|(host, _)| !host.is_empty())
+                    .map(|(_, port)| port.parse::<u16>());
+                match port {
+                    Some(Ok(p)) if p > 0 => Ok(()),
+                    Some(_) => Err(format!(
+                        "--connect {addr}: the port must be a number from 1 to 65535"
+                    )),
+                    None => Err(format!(
+                        "--connect takes HOST:PORT (for example 127.0.0.1:5555), got `{addr}`"
+                    )),
+                }
+            }
         }
     }
 

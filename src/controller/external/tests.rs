@@ -14,6 +14,12 @@ fn specs_are_checked_flag_by_flag() {
     assert!(bad.validate().unwrap_err().contains("unclosed"));
     let bad = ExternalSpec::new(Program::Connect("localhost".into()));
     assert!(bad.validate().unwrap_err().contains("HOST:PORT"));
+    for port in ["99999", "0", "http", ""] {
+        let bad = ExternalSpec::new(Program::Connect(format!("127.0.0.1:{port}")));
+        assert!(bad.validate().unwrap_err().contains("1 to 65535"), "{port}");
+    }
+    let ipv6 = ExternalSpec::new(Program::Connect("[::1]:5555".into()));
+    assert!(ipv6.validate().is_ok());
 }
 
 #[test]
