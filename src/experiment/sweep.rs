@@ -97,6 +97,15 @@ pub enum SweepError {
     },
 }
 
+/// Whether two swept values are the same setting: the same number however written (`1`,
+/// `1.0`, `1e0`), else the same TOML value.
+fn same_value(a: &str, b: &str) -> bool {
+    match (a.parse::<f64>(), b.parse::<f64>()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => toml_value(a) == toml_value(b),
+    }
+}
+
 fn toml_value(text: &str) -> toml::Value {
     if let Ok(i) = text.parse::<i64>() {
         toml::Value::Integer(i)
@@ -230,7 +239,7 @@ impl SweepPlan {
         if let Some(p) = &spec.param {
             for (i, v) in p.values.iter().enumerate() {
                 // the same TOML value, however it is written (0.1 and 0.10)
-                if p.values[..i].iter().any(|w| toml_value(w) == toml_value(v)) {
+                if p.values[..i].iter().any(|w| same_value(w, v)) {
                     return Err(SweepError::Repeated {
                         flag: format!("--param {}", p.key),
                         value: v.clone(),

@@ -226,6 +226,10 @@ fn a_sweep_point_given_twice_is_refused_and_touches_nothing() {
             vec!["--param", "arena.plume.meander_gain=0.1,0.2,0.10"],
             "--param arena.plume.meander_gain: 0.10 is given twice",
         ),
+        (
+            vec!["--param", "robot.motor.mismatch=1,1.0"],
+            "--param robot.motor.mismatch: 1.0 is given twice",
+        ),
     ] {
         let out = tmp.path().join("s");
         let mut args = vec!["--trials", "2"];
