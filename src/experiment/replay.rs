@@ -52,6 +52,62 @@ pub struct Replay {
     pub plume: PlumeFrames,
 }
 
+impl Replay {
+    /// Checks that the columns agree: every column of `samples` as long as its `t_ms`, the
+    /// same for `commands`, one plume frame per plume time, and every state index naming a
+    /// label of `states`. A replay that fails would be drawn from values that do not exist.
+    pub fn check(&self) -> Result<(), String> {
+        let s = &self.samples;
+        let n = s.t_ms.len();
+        for (name, len) in [
+            ("x_mm", s.x_mm.len()),
+            ("y_mm", s.y_mm.len()),
+            ("heading_mrad", s.heading_mrad.len()),
+            ("mv", s.mv.len()),
+            ("state", s.state.len()),
+        ] {
+            if len != n {
+                return Err(format!(
+                    "samples.{name} has {len} values, samples.t_ms {n}: every column needs one per sample"
+                ));
+            }
+        }
+        let c = &self.commands;
+        let m = c.t_ms.len();
+        for (name, len) in [
+            ("vx_mmps", c.vx_mmps.len()),
+            ("vy_mmps", c.vy_mmps.len()),
+            ("wz_mradps", c.wz_mradps.len()),
+            ("state", c.state.len()),
+        ] {
+            if len != m {
+                return Err(format!(
+                    "commands.{name} has {len} values, commands.t_ms {m}: every column needs one per tick"
+                ));
+            }
+        }
+        if self.plume.frames.len() != self.plume.t_ms.len() {
+            return Err(format!(
+                "plume.frames has {} frames, plume.t_ms {} times",
+                self.plume.frames.len(),
+                self.plume.t_ms.len()
+            ));
+        }
+        let labels = self.states.len();
+        if let Some(&bad) = s
+            .state
+            .iter()
+            .chain(&c.state)
+            .find(|&&k| k as usize >= labels)
+        {
+            return Err(format!(
+                "a state index {bad} names no label ({labels} in `states`)"
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The arena as drawn: field, boundary, source, success circle, obstacles, fan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArenaShape {

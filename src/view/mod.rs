@@ -211,6 +211,7 @@ pub fn read_replay(path: &Path) -> Result<Replay, ViewError> {
             ),
         ));
     }
+    replay.check().map_err(|e| bad(path, e))?;
     Ok(replay)
 }
 

@@ -380,6 +380,29 @@ fn view_refuses_to_replace_an_input_and_a_trial_it_does_not_have() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--trial 7") && err.contains("0 to 1"), "{err}");
+    // a replay whose columns disagree is refused, naming the file and the column
+    let r = tmp.path().join("run");
+    ok(&run(&[
+        "run",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "random",
+        "--out",
+        r.to_str().unwrap(),
+    ]));
+    let path = r.join("replay.json");
+    let mut replay: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    replay["samples"]["x_mm"].as_array_mut().unwrap().pop();
+    std::fs::write(&path, replay.to_string()).unwrap();
+    let o = run(&["view", r.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("replay.json") && err.contains("samples.x_mm"),
+        "{err}"
+    );
 }
 
 #[test]
