@@ -22,13 +22,15 @@
 //!   trials: the robot ([`trial::run_trial`]) and the moth-scale point agent
 //!   ([`trial::run_point_trial`]), from (arena, body, controller, seeds) to an outcome;
 //! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth (a
-//!   [`trial::Behaviour`]), appendices A-B; [`report`]: SVG figures and CSV writers, drawn from
-//!   plain inputs they own;
+//!   [`trial::Behaviour`]), appendices A-B, mirror images, the model's own statistics
+//!   ([`dataset::explains`]); [`report`]: SVG figures and CSV writers, drawn from plain inputs
+//!   they own;
 //! - [`odour`]: what the point agent senses in the paper's simulation (a recorded array
 //!   replayed, or its mean map);
 //! - [`experiment`]: set-ups (one builder, [`experiment::Setup::builder`]), batches,
-//!   comparisons, sweeps, the rehearsal, the tunnel experiment, the plume's analyses (maps,
-//!   statistics, the fit to a sensor log), re-simulation from recorded inputs;
+//!   comparisons, sweeps, the rehearsal, the tunnel experiment, training draws
+//!   ([`experiment::draws`]: the tunnel and the rehearsal over K trained models), the plume's
+//!   analyses (maps, statistics, the fit to a sensor log), re-simulation from recorded inputs;
 //! - [`view`]: the HTML pages of `cpt-arena view`, which read and render, and ask the experiment
 //!   layer to re-simulate.
 //!
