@@ -123,7 +123,8 @@ fn build(a: BuildArgs) -> anyhow::Result<ExitCode> {
         mirror: a.mirror,
         ..BuildOptions::default()
     };
-    let b = dataset::build_training(&arena, &recs, &opts)?;
+    let b = dataset::build_training(&arena, &recs, &opts)
+        .with_context(|| format!("the recordings in {}", a.recordings.display()))?;
     cpt_arena::util::write_atomic(&a.out, dataset::rows::training_csv(&b.rows).as_bytes())
         .with_context(|| format!("writing {}", a.out.display()))?;
     // Every recording read, so that a stray or stale CSV in the directory is seen.

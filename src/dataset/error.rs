@@ -136,10 +136,14 @@ pub enum DatasetError {
         path: PathBuf,
     },
     /// No trial reached the source: there is nothing to learn from.
-    #[error("none of the {trials} trials reached the source: no training rows")]
+    #[error(
+        "none of the {trials} trials reached the source (no frame within the arena's success radius, {radius_m} m): no training rows"
+    )]
     NoSuccessfulTrials {
         /// Trials (recordings) in all.
         trials: usize,
+        /// The arena's success radius, m.
+        radius_m: f64,
     },
     /// An option out of range.
     #[error("option `{field}`: {problem}")]

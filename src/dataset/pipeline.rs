@@ -162,6 +162,7 @@ pub fn build_training(
     if k == 0 {
         return Err(DatasetError::NoSuccessfulTrials {
             trials: recordings.len(),
+            radius_m: arena.success_radius_m,
         });
     }
     let chosen = select_trials(&success, derive_seed(opts.seed, 0, PURPOSE_SELECT));

@@ -353,7 +353,13 @@ fn malformed_recordings_are_refused_with_a_clear_error_and_exit_code_2() {
     write(&dir.path().join("trial.csv"), &good_recording(27, 20));
     let o = build(dir.path());
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("reached the source"), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("reached the source"), "{err}");
+    assert!(
+        err.contains(dir.path().to_str().unwrap()) && err.contains("success radius, 0.05 m"),
+        "names the recordings and the radius: {err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
     // an arena without a sensor array
     let o = run(&[
         "dataset",
