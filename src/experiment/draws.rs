@@ -21,7 +21,7 @@ use super::tunnel::{Example, OdourMode, TunnelError, TunnelPlan, TunnelResult, T
 use crate::arena::Arena;
 use crate::dataset::{self, DatasetError, SynthOptions};
 use crate::gp::{FitOptions, GpError, GpModel};
-use crate::report::tunnel::{TunnelCellBars, TunnelPanel, tunnel_figure};
+use crate::report::tunnel::{TunnelCellBars, tunnel_figure};
 use crate::seeds::{PURPOSE_TRAINING_DRAW, derive_seed};
 use crate::stats::{Z_95, wilson_interval};
 use crate::util::{InputFile, WriteError, write_atomic, write_result};
@@ -228,6 +228,7 @@ fn load_draw(d: &Path, meta: DrawMeta) -> Result<Draw, DrawsError> {
     explained(d, meta, model_path, &model)
 }
 
+/// A found draw with its model's statistics measured again from the model file.
 fn explained(d: &Path, meta: DrawMeta, model: PathBuf, m: &GpModel) -> Result<Draw, DrawsError> {
     let rows: Vec<dataset::Row> = m
         .train_inputs()
@@ -266,7 +267,8 @@ fn make_draw(
         seed: meta.seed,
         source,
     };
-    dataset::synth(arena, arena_path, d, &opts).map_err(synth_err)?;
+    // synth's summary already measures the model `train` fits (the same rows, the same fit)
+    let summary = dataset::synth(arena, arena_path, d, &opts).map_err(synth_err)?;
     let training = d.join("training.csv");
     let model_path = d.join("model.json");
     let model_err = |source| DrawsError::Model {
@@ -284,7 +286,12 @@ fn make_draw(
         path: path.clone(),
         cause,
     })?;
-    explained(d, meta, model_path, &model)
+    Ok(Draw {
+        meta,
+        dir: d.to_path_buf(),
+        model: model_path,
+        explains: summary.odour_explains,
+    })
 }
 
 /// One (environment, start, controller) cell over the draws.
@@ -482,36 +489,24 @@ pub fn draws_csv(result: &DrawsResult) -> Vec<u8> {
 /// The figure: the pooled rate with its interval as the bar, one dot per draw, the paper's
 /// figure as a marker; the map and paths of the first draw.
 fn draws_figure(result: &DrawsResult, plan: &TunnelPlan, examples: &[Example]) -> String {
-    let panels: Vec<TunnelPanel> = plan
-        .spec()
-        .envs
-        .iter()
-        .zip(plan.arenas())
-        .zip(examples)
-        .map(|((env, arena), example)| TunnelPanel {
-            name: &env.name,
-            letter: &env.letter,
-            arena,
-            cells: result
-                .cells
-                .iter()
-                .filter(|c| c.env == env.name)
-                .map(|c| TunnelCellBars {
-                    start: c.start,
-                    controller: &c.controller,
-                    rate: c.spread.pooled_rate,
-                    rate_ci95: c.spread.pooled_ci95,
-                    paper: c.paper,
-                    sinuosity: c.sinuosity_first_draw,
-                    draws: (0..c.spread.successes.len())
-                        .map(|d| c.spread.rate(d))
-                        .collect(),
-                })
-                .collect(),
-            map: (&example.grid, &example.map),
-            paths: &example.paths,
-        })
-        .collect();
+    let panels = plan.figure_panels(examples, |env| {
+        result
+            .cells
+            .iter()
+            .filter(|c| c.env == env.name)
+            .map(|c| TunnelCellBars {
+                start: c.start,
+                controller: &c.controller,
+                rate: c.spread.pooled_rate,
+                rate_ci95: c.spread.pooled_ci95,
+                paper: c.paper,
+                sinuosity: c.sinuosity_first_draw,
+                draws: (0..c.spread.successes.len())
+                    .map(|d| c.spread.rate(d))
+                    .collect(),
+            })
+            .collect()
+    });
     tunnel_figure(
         result.trials,
         &format!(

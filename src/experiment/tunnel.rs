@@ -538,15 +538,14 @@ impl TunnelPlan {
         Ok((result, examples))
     }
 
-    /// `table.csv`, `summary.json` and `tunnel.svg`.
-    fn write(&self, result: &TunnelResult, examples: &[Example]) -> Result<(), TunnelError> {
-        let out = &self.spec.out;
-        write_result(&out.join("table.csv"), &table_csv(result))?;
-        let mut json = serde_json::to_string_pretty(result).expect("serialisable");
-        json.push('\n');
-        write_result(&out.join("summary.json"), json.as_bytes())?;
-        let panels: Vec<TunnelPanel> = self
-            .spec
+    /// The figure's panels, one per environment: its arena, the example trajectories and map of
+    /// `examples`, and the bars `cells` gives for it.
+    pub fn figure_panels<'a>(
+        &'a self,
+        examples: &'a [Example],
+        mut cells: impl FnMut(&TunnelEnv) -> Vec<TunnelCellBars<'a>>,
+    ) -> Vec<TunnelPanel<'a>> {
+        self.spec
             .envs
             .iter()
             .zip(&self.arenas)
@@ -555,24 +554,36 @@ impl TunnelPlan {
                 name: &env.name,
                 letter: &env.letter,
                 arena,
-                cells: result
-                    .cells
-                    .iter()
-                    .filter(|c| c.env == env.name)
-                    .map(|c| TunnelCellBars {
-                        start: c.start,
-                        controller: c.controller,
-                        rate: c.rate,
-                        rate_ci95: c.rate_ci95,
-                        paper: c.paper,
-                        sinuosity: c.sinuosity,
-                        draws: Vec::new(),
-                    })
-                    .collect(),
+                cells: cells(env),
                 map: (&example.grid, &example.map),
                 paths: &example.paths,
             })
-            .collect();
+            .collect()
+    }
+
+    /// `table.csv`, `summary.json` and `tunnel.svg`.
+    fn write(&self, result: &TunnelResult, examples: &[Example]) -> Result<(), TunnelError> {
+        let out = &self.spec.out;
+        write_result(&out.join("table.csv"), &table_csv(result))?;
+        let mut json = serde_json::to_string_pretty(result).expect("serialisable");
+        json.push('\n');
+        write_result(&out.join("summary.json"), json.as_bytes())?;
+        let panels = self.figure_panels(examples, |env| {
+            result
+                .cells
+                .iter()
+                .filter(|c| c.env == env.name)
+                .map(|c| TunnelCellBars {
+                    start: c.start,
+                    controller: c.controller,
+                    rate: c.rate,
+                    rate_ci95: c.rate_ci95,
+                    paper: c.paper,
+                    sinuosity: c.sinuosity,
+                    draws: Vec::new(),
+                })
+                .collect()
+        });
         let svg = tunnel_figure(result.trials, result.odour.as_str(), &panels);
         write_result(&out.join("tunnel.svg"), svg.as_bytes())?;
         Ok(())
