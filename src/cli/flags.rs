@@ -289,7 +289,8 @@ pub struct RunArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
+    /// Controller: gp, pmoth, casting, random, upwind (blind, a control), or external (a program:
+    /// --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
     pub controller: ControllerArg,
     /// The robot and the GP model.
@@ -318,7 +319,8 @@ pub struct BatchArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
+    /// Controller: gp, pmoth, casting, random, upwind (blind, a control), or external (a program:
+    /// --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
     pub controller: ControllerArg,
     /// The displacement scale.
@@ -361,7 +363,8 @@ pub struct SweepArgs {
     /// Arena file (TOML).
     #[arg(long, display_order = order::ARENA)]
     pub arena: PathBuf,
-    /// Controller: gp, pmoth, casting, random, or external (a program: --exec or --connect).
+    /// Controller: gp, pmoth, casting, random, upwind (blind, a control), or external (a program:
+    /// --exec or --connect).
     #[arg(long, display_order = order::CONTROLLER)]
     pub controller: ControllerArg,
     /// Displacement scales to sweep, comma-separated (default: the robot file's).
@@ -427,6 +430,13 @@ pub struct RehearseArgs {
     #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
           action = clap::ArgAction::Set, value_name = "BOOL", requires = "training_draws")]
     pub mirror: bool,
+    /// Run two controls on the same seeds beside the contenders (the default): a blind upwind
+    /// drive (`--out/upwind`) and the GP with a source that releases nothing
+    /// (`--out/gp-no-odour`), so the table shows how much of each rate the odour earns.
+    /// `--controls=false` runs the contenders only; not with --training-draws.
+    #[arg(long, default_value_t = true, num_args = 0..=1, default_missing_value = "true",
+          action = clap::ArgAction::Set, value_name = "BOOL", conflicts_with = "training_draws")]
+    pub controls: bool,
 }
 
 /// Flags of `cpt-arena drive`.

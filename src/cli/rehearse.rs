@@ -3,7 +3,10 @@
 //! 40 %, 20 trials each), with intervals, the test between GP and P-Moth, and a figure.
 use std::process::ExitCode;
 
-use cpt_arena::experiment::rehearse::{RehearsalError, RehearsalPlan, RehearsalSpec};
+use cpt_arena::experiment::rehearse::{
+    CONTROLS, NO_ODOUR_CONTROL, RehearsalError, RehearsalPlan, RehearsalSpec, RehearsedResult,
+    Role, UPWIND_CONTROL,
+};
 
 use super::batch::{interrupt_flag, sinuosity, stopped_or_failed, warn};
 use super::flags::RehearseArgs;
@@ -35,6 +38,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         jobs: b.jobs,
         out: args.out.clone(),
         external,
+        controls: args.controls && args.training_draws.is_none(),
     };
     if let Some(k) = args.training_draws {
         return run_draws(spec, k, args.mirror, stop);
@@ -56,11 +60,14 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     )?;
     outln!()?;
     outln!(
-        "controller  simulated          95 % CI        paper (real robot)      paper in CI  sinuosity    time to source"
+        "controller   simulated          95 % CI        paper (real robot)      paper in CI  sinuosity    time to source"
     )?;
     for r in &rehearsal.results {
+        if r.role == Role::Control && r.controller == CONTROLS[0] {
+            outln!("controls (no plume tracing; the same seeds):")?;
+        }
         let s = &r.summary;
-        let paper = r.paper.map_or("not run on the robot".to_string(), |p| {
+        let paper = r.paper.map_or(not_run(r).to_string(), |p| {
             format!(
                 "{}/{} = {:.0} % ({:.0}-{:.0} %)",
                 p.successes,
@@ -76,7 +83,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             None => "-",
         };
         outln!(
-            "{:<10}  {:>3}/{:<3} = {:>5.1} %  {:>5.1}-{:<5.1} %   {:<22}  {:<11}  {:<11}  {}",
+            "{:<11}  {:>3}/{:<3} = {:>5.1} %  {:>5.1}-{:<5.1} %   {:<22}  {:<11}  {:<11}  {}",
             r.controller,
             s.successes,
             s.n,
@@ -110,6 +117,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             "note: README, \"What the simulator does not reproduce\", gives the measured reasons; P-Moth's rate depends steeply on the sensor's noise (the robot TOML's [sensor] noise_v): measure your robot's in clean air (README, \"Guide: rehearse your own robot\", step 2)",
         ));
     }
+    print_controls(&rehearsal)?;
     let c = &rehearsal.gp_vs_pmoth;
     outln!()?;
     outln!(
@@ -123,6 +131,68 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     )?;
     outln!("Figure: {}", rehearsal.figure.display())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The paper column of a row the paper did not run.
+fn not_run(r: &RehearsedResult) -> &'static str {
+    match (r.role, r.controller) {
+        (Role::Control, UPWIND_CONTROL) => "control: odour ignored",
+        (Role::Control, _) => "control: source off",
+        _ => "not run on the robot",
+    }
+}
+
+/// What the controls say: how much of the GP's rate the odour earns (McNemar on the same
+/// seeds), and which contenders do not beat a blind upwind drive.
+fn print_controls(rehearsal: &cpt_arena::experiment::rehearse::Rehearsal) -> anyhow::Result<()> {
+    let find = |name: &str| rehearsal.results.iter().find(|r| r.controller == name);
+    let pct = |x: f64| 100.0 * x;
+    if let Some(c) = &rehearsal.odour_earns {
+        outln!()?;
+        outln!(
+            "What the odour earns: GP {:.1} % with odour, {:.1} % with the source off ({:+.1} points); McNemar's exact test of \"the GP succeeds less often without odour\", one-sided p = {:.3} ({} trials solved only with odour, {} only without).",
+            pct(c.base.rate),
+            pct(c.candidate.rate),
+            pct(c.base.rate - c.candidate.rate),
+            c.p_value,
+            c.discordant.map_or(0, |d| d[0]),
+            c.discordant.map_or(0, |d| d[1])
+        )?;
+    }
+    let Some(upwind) = find(UPWIND_CONTROL) else {
+        return Ok(());
+    };
+    let u = &upwind.summary;
+    outln!(
+        "A blind upwind drive reaches the source in {}/{} = {:.1} % ({:.1}-{:.1} %).",
+        u.successes,
+        u.n,
+        pct(u.rate),
+        pct(u.rate_ci95[0]),
+        pct(u.rate_ci95[1])
+    )?;
+    let not_beaten: Vec<&str> = rehearsal
+        .results
+        .iter()
+        .filter(|r| {
+            u.successes > 0 && r.role == Role::Contender && r.summary.rate_ci95[0] <= u.rate
+        })
+        .map(|r| r.controller)
+        .collect();
+    if !not_beaten.is_empty() {
+        super::batch::warn(Some(&format!(
+            "note: {} {} not clearly ahead of the blind upwind drive (the drive's rate lies inside or above {} 95 % interval): from this start a rate alone does not show plume tracing; compare with `{}` and try a start off the wind axis",
+            not_beaten.join(", "),
+            if not_beaten.len() == 1 { "is" } else { "are" },
+            if not_beaten.len() == 1 {
+                "its"
+            } else {
+                "their"
+            },
+            NO_ODOUR_CONTROL
+        )));
+    }
+    Ok(())
 }
 
 /// `rehearse --training-draws K`: the rehearsal with each of K models from K synthetic training

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Casting, Controller, GpController, PMoth, RandomWalk};
+use super::{Casting, Controller, GpController, PMoth, RandomWalk, Upwind};
 use crate::gp::GpModel;
 
 /// The built-in controllers.
@@ -21,15 +21,19 @@ pub enum ControllerKind {
     Casting,
     /// The random walk, the floor every strategy must beat.
     Random,
+    /// The blind upwind drive, a control: straight upwind whatever the sensor reads. What it
+    /// reaches is reached without the odour.
+    Upwind,
 }
 
 impl ControllerKind {
     /// Every built-in controller, in the order tables and summaries list them.
-    pub const ALL: [ControllerKind; 4] = [
+    pub const ALL: [ControllerKind; 5] = [
         ControllerKind::Gp,
         ControllerKind::Pmoth,
         ControllerKind::Casting,
         ControllerKind::Random,
+        ControllerKind::Upwind,
     ];
 
     /// The name used on the command line (`--controller`) and in every output file.
@@ -39,6 +43,7 @@ impl ControllerKind {
             ControllerKind::Pmoth => "pmoth",
             ControllerKind::Casting => "casting",
             ControllerKind::Random => "random",
+            ControllerKind::Upwind => "upwind",
         }
     }
 
@@ -58,6 +63,7 @@ impl ControllerKind {
             ControllerKind::Pmoth => Box::new(PMoth::default()),
             ControllerKind::Casting => Box::new(Casting::default()),
             ControllerKind::Random => Box::new(RandomWalk::default()),
+            ControllerKind::Upwind => Box::new(Upwind::default()),
         })
     }
 }

@@ -8,7 +8,8 @@
 //! controllers can face the same plume and a trial stays a pure function of its seeds.
 //!
 //! Built in: [`GpController`] (the data-driven model), [`RandomWalk`] (the floor), [`PMoth`] and
-//! [`Casting`] (the paper's baselines). Implement [`Controller`] to bring your own.
+//! [`Casting`] (the paper's baselines), [`Upwind`] (the blind upwind control). Implement
+//! [`Controller`] to bring your own.
 use rand_chacha::ChaCha8Rng;
 
 use crate::motion::{BodyVelocity, Rot2};
@@ -19,12 +20,14 @@ mod gp;
 mod kind;
 mod pmoth;
 mod random;
+mod upwind;
 
 pub use casting::{Casting, CastingParams};
 pub use gp::{GP_INPUTS, GpController};
 pub use kind::{ControllerKind, NoModel};
 pub use pmoth::{PMoth, PMothMachine, PMothParams, PMothPhase};
 pub use random::{RandomWalk, RandomWalkParams};
+pub use upwind::{Upwind, UpwindParams};
 
 /// Moth-scale time over which the training displacement is measured: 3 camera frames at 15 Hz
 /// (x_t - x_t-3) [paper 4.3].

@@ -1,6 +1,12 @@
 //! The paper's real-robot experiment rehearsed in simulation [paper 6.2]: GP, P-Moth and
 //! Casting on the same seeds, one batch each, beside the paper's own results (GP 60 %, P-Moth
 //! 40 %, 20 trials each), with intervals, McNemar's test between GP and P-Moth, and a figure.
+//!
+//! Beside the contenders run two controls on the same seeds ([`CONTROLS`]): a blind upwind
+//! drive ([`ControllerKind::Upwind`]) and the GP controller in the same arena with the source
+//! releasing nothing (`[plume] amount_ppm_m3 = 0`, written to `OUT/gp-no-odour/arena.toml`).
+//! What the GP reaches without odour is not plume tracing, and where the blind drive succeeds
+//! as often as a contender, the start, not the odour, earns the rate.
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -29,6 +35,17 @@ pub const REHEARSED: [ControllerKind; 3] = [
     ControllerKind::Casting,
 ];
 
+/// The controls a rehearsal runs after the contenders, by their batch directory names: the
+/// blind upwind drive, and the GP controller with a source that releases nothing.
+pub const CONTROLS: [&str; 2] = [UPWIND_CONTROL, NO_ODOUR_CONTROL];
+
+/// The blind upwind drive's batch directory (and controller) name.
+pub const UPWIND_CONTROL: &str = "upwind";
+
+/// The GP-without-odour control's batch directory: the GP controller with the arena's source
+/// amount set to zero (its arena file is written inside).
+pub const NO_ODOUR_CONTROL: &str = "gp-no-odour";
+
 /// What to rehearse.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RehearsalSpec {
@@ -51,6 +68,8 @@ pub struct RehearsalSpec {
     pub out: PathBuf,
     /// An external program rehearsed as one more contender, after the built-in ones.
     pub external: Option<ExternalSpec>,
+    /// Run the [`CONTROLS`] beside the contenders (the default on the command line).
+    pub controls: bool,
 }
 
 /// Why a rehearsal could not run.
@@ -86,6 +105,17 @@ pub enum RehearsalError {
     /// The figure could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The no-odour control's arena (the given arena with its source amount set to zero) could
+    /// not be written.
+    #[error("{}: cannot write the no-odour control's arena from {}: {problem}", path.display(), arena.display())]
+    BlankArena {
+        /// The arena it copies.
+        arena: PathBuf,
+        /// The file it was to be written to.
+        path: PathBuf,
+        /// What went wrong.
+        problem: String,
+    },
 }
 
 impl RehearsalError {
@@ -102,15 +132,28 @@ impl RehearsalError {
 pub struct RehearsalPlan {
     spec: RehearsalSpec,
     jobs: usize,
-    setups: Vec<Setup>,
+    /// Every batch: its directory name, its role, its setup.
+    setups: Vec<(&'static str, Role, Setup)>,
     warning: Option<String>,
+}
+
+/// What a batch of a rehearsal is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// A strategy under test (GP, P-Moth, Casting, an external program).
+    Contender,
+    /// A control that shows what a rate is worth ([`CONTROLS`]).
+    Control,
 }
 
 /// One controller's result beside the paper's.
 #[derive(Debug, Clone)]
 pub struct RehearsedResult {
-    /// The controller: `gp`, `pmoth`, `casting` or `external`.
+    /// The batch's name and directory: `gp`, `pmoth`, `casting` or `external` for a
+    /// contender, `upwind` or `gp-no-odour` for a control.
     pub controller: &'static str,
+    /// A contender or a control.
+    pub role: Role,
     /// Its batch's summary.
     pub summary: Summary,
     /// The paper's real-robot result for it (None when the paper did not run it).
@@ -151,6 +194,9 @@ pub struct Rehearsal {
     /// McNemar's exact one-sided test of "P-Moth succeeds less often than GP" on the same
     /// seeds (GP the base, P-Moth the candidate).
     pub gp_vs_pmoth: Comparison,
+    /// With the controls: McNemar's exact one-sided test of "the GP succeeds less often
+    /// without odour" on the same seeds (GP the base, the no-odour control the candidate).
+    pub odour_earns: Option<Comparison>,
     /// The figure written: success bars beside trial 0 of each controller.
     pub figure: PathBuf,
 }
@@ -165,33 +211,49 @@ impl RehearsalPlan {
     pub fn new(spec: RehearsalSpec) -> Result<RehearsalPlan, RehearsalError> {
         check_trials(spec.trials)?;
         let jobs = check_jobs(spec.jobs)?;
-        let mut setups = Vec::new();
+        let mut setups: Vec<(&'static str, Role, Setup)> = Vec::new();
         for kind in REHEARSED {
             let model = if kind.uses_model() {
                 model_or_default(kind, spec.model.as_deref())
             } else {
                 None
             };
-            setups.push(
-                Setup::builder(&spec.arena)
-                    .robot(&spec.robot)
-                    .controller(kind)
-                    .model(model.as_deref())
-                    .scale(spec.scale)
-                    .build()?,
-            );
+            let setup = Setup::builder(&spec.arena)
+                .robot(&spec.robot)
+                .controller(kind)
+                .model(model.as_deref())
+                .scale(spec.scale)
+                .build()?;
+            setups.push((kind.as_str(), Role::Contender, setup));
         }
         if let Some(program) = &spec.external {
-            setups.push(
-                Setup::builder(&spec.arena)
-                    .robot(&spec.robot)
-                    .program(program.clone())
-                    .scale(spec.scale)
-                    .build()?,
-            );
+            let setup = Setup::builder(&spec.arena)
+                .robot(&spec.robot)
+                .program(program.clone())
+                .scale(spec.scale)
+                .build()?;
+            setups.push((super::EXTERNAL, Role::Contender, setup));
+        }
+        if spec.controls {
+            let upwind = Setup::builder(&spec.arena)
+                .robot(&spec.robot)
+                .controller(ControllerKind::Upwind)
+                .scale(spec.scale)
+                .build()?;
+            setups.push((UPWIND_CONTROL, Role::Control, upwind));
+            let blank = write_blank_arena(&spec.arena, &spec.out.join(NO_ODOUR_CONTROL))?;
+            let model = model_or_default(ControllerKind::Gp, spec.model.as_deref());
+            let no_odour = Setup::builder(&blank)
+                .robot(&spec.robot)
+                .controller(ControllerKind::Gp)
+                .model(model.as_deref())
+                .sharing_model_of(Some(&setups[0].2))
+                .scale(spec.scale)
+                .build()?;
+            setups.push((NO_ODOUR_CONTROL, Role::Control, no_odour));
         }
         let rows = spec.trials.saturating_mul(setups.len() as u64);
-        let warning = check_work(&setups[0].arena, rows, jobs, &format!("{rows} trials"))?;
+        let warning = check_work(&setups[0].2.arena, rows, jobs, &format!("{rows} trials"))?;
         Ok(RehearsalPlan {
             spec,
             jobs,
@@ -216,7 +278,7 @@ impl RehearsalPlan {
         self.setups = self
             .setups
             .into_iter()
-            .map(|s| s.with_interrupt(stop.clone()))
+            .map(|(name, role, s)| (name, role, s.with_interrupt(stop.clone())))
             .collect();
         self
     }
@@ -243,9 +305,8 @@ impl RehearsalPlan {
             record: false,
         };
         let mut results = Vec::new();
-        for setup in &self.setups {
+        for &(controller, role, ref setup) in &self.setups {
             let kind = setup.controller.kind();
-            let controller = kind.map_or(super::EXTERNAL, |k| k.as_str());
             let dir = self.batch_dir(controller);
             let experiment = Experiment::new(
                 setup.inputs.clone(),
@@ -260,10 +321,15 @@ impl RehearsalPlan {
                     source: Box::new(source),
                 },
             )?;
+            let paper = match role {
+                Role::Contender => kind.and_then(paper_result),
+                Role::Control => None,
+            };
             results.push(RehearsedResult {
                 controller,
+                role,
                 summary,
-                paper: kind.and_then(paper_result),
+                paper,
             });
         }
         let gp_vs_pmoth = compare(
@@ -272,36 +338,57 @@ impl RehearsalPlan {
             0.05,
             false,
         )?;
+        // The same seeds, the same wind; only the source differs (so the arenas' hashes do).
+        let odour_earns = if spec.controls {
+            Some(compare(
+                &self.batch_dir(ControllerKind::Gp.as_str()),
+                &self.batch_dir(NO_ODOUR_CONTROL),
+                0.05,
+                true,
+            )?)
+        } else {
+            None
+        };
         let figure = spec.out.join("rehearsal.svg");
         self.write_figure(&results, &figure)?;
         Ok(Rehearsal {
-            arena_name: self.setups[0].arena.name.clone(),
-            displacement_scale: self.setups[0].inputs.displacement_scale.clone(),
+            arena_name: self.setups[0].2.arena.name.clone(),
+            displacement_scale: self.setups[0].2.inputs.displacement_scale.clone(),
             results,
             gp_vs_pmoth,
+            odour_earns,
             figure,
         })
     }
 
-    /// Runs trial 0 of each controller with its trajectory and writes the figure to `path`.
+    /// Runs trial 0 of each contender with its trajectory and writes the figure to `path`
+    /// (the controls as bars only).
     fn write_figure(&self, results: &[RehearsedResult], path: &Path) -> Result<(), RehearsalError> {
         let mut runs = Vec::new();
-        for setup in &self.setups {
-            runs.push(setup.run(self.spec.master_seed, 0, true)?);
+        for (_, role, setup) in &self.setups {
+            if *role == Role::Contender {
+                runs.push(Some(setup.run(self.spec.master_seed, 0, true)?));
+            } else {
+                runs.push(None);
+            }
         }
         let controllers: Vec<RehearsedController> = results
             .iter()
             .zip(&runs)
             .map(|(r, run)| RehearsedController {
                 name: r.controller,
+                control: r.role == Role::Control,
                 rate: r.summary.rate,
                 rate_ci95: r.summary.rate_ci95,
                 paper_rate: r.paper.map(|p| p.rate),
-                trial: &run.result,
+                trial: run.as_ref().map(|run| &run.result),
             })
             .collect();
-        let seed = runs.first().map_or(0, |r| r.record.seeds.environment);
-        let arena = &self.setups[0].arena;
+        let seed = runs
+            .first()
+            .and_then(|r| r.as_ref())
+            .map_or(0, |r| r.record.seeds.environment);
+        let arena = &self.setups[0].2.arena;
         let (grid, mean) = mean_plume_under_paths(arena, seed);
         let svg = rehearsal_figure(arena, (&grid, &mean), self.spec.trials, &controllers);
         write_result(path, svg.as_bytes())?;
@@ -323,4 +410,32 @@ pub fn paper_result(kind: ControllerKind) -> Option<PaperResult> {
                 rate_ci95: [lo, hi],
             }
         })
+}
+
+/// Writes `arena` with its source amount set to zero (`[plume] amount_ppm_m3 = 0.0`, every
+/// other key as it is) to `dir/arena.toml` and returns that path: the no-odour control's arena.
+/// The wind, its meander and the trial seeds stay those of the original, so trials pair.
+fn write_blank_arena(arena: &Path, dir: &Path) -> Result<PathBuf, RehearsalError> {
+    let path = dir.join("arena.toml");
+    let fail = |problem: String| RehearsalError::BlankArena {
+        arena: arena.to_path_buf(),
+        path: path.clone(),
+        problem,
+    };
+    let text = crate::util::read_input(arena).map_err(|e| fail(e.to_string()))?;
+    let mut table: toml::Table = text.parse().map_err(|e| fail(format!("{e}")))?;
+    let plume = table
+        .entry("plume".to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .ok_or_else(|| fail("`plume` is not a table".into()))?;
+    plume.insert("amount_ppm_m3".into(), toml::Value::Float(0.0));
+    let out = format!(
+        "# The no-odour control of a rehearsal: {} with its source releasing nothing.\n{}",
+        arena.display(),
+        toml::to_string_pretty(&table).map_err(|e| fail(e.to_string()))?
+    );
+    std::fs::create_dir_all(dir).map_err(|e| fail(e.to_string()))?;
+    crate::util::write_atomic(&path, out.as_bytes()).map_err(|e| fail(e.to_string()))?;
+    Ok(path)
 }

@@ -9,14 +9,16 @@ use super::trajectory::{trajectory_figure, trial_path};
 pub struct RehearsedController<'a> {
     /// The controller's name.
     pub name: &'a str,
+    /// A control (the blind upwind drive, the GP without odour): labelled so.
+    pub control: bool,
     /// Its simulated success rate, 0..1.
     pub rate: f64,
     /// The rate's 95 % interval, [low, high], 0..1.
     pub rate_ci95: [f64; 2],
     /// The paper's rate for it, 0..1, drawn as a marker (None when the paper did not run it).
     pub paper_rate: Option<f64>,
-    /// Its trial 0, with the trajectory.
-    pub trial: &'a TrialResult,
+    /// Its trial 0, with the trajectory, drawn on the map (None: bar only).
+    pub trial: Option<&'a TrialResult>,
 }
 
 /// The success bars of `controllers` (`trials` each, 95 % Wilson intervals, the paper's rates
@@ -32,7 +34,11 @@ pub fn rehearsal_figure(
     let bars: Vec<RateBar> = controllers
         .iter()
         .map(|c| RateBar {
-            label: c.name.to_string(),
+            label: if c.control {
+                format!("{} (control)", c.name)
+            } else {
+                c.name.to_string()
+            },
             rate: c.rate,
             low: c.rate_ci95[0],
             high: c.rate_ci95[1],
@@ -46,7 +52,13 @@ pub fn rehearsal_figure(
     );
     let paths: Vec<_> = controllers
         .iter()
-        .map(|c| trial_path(format!("{}: {}", c.name, c.trial.outcome.as_str()), c.trial))
+        .filter_map(|c| {
+            let trial = c.trial?;
+            Some(trial_path(
+                format!("{}: {}", c.name, trial.outcome.as_str()),
+                trial,
+            ))
+        })
         .collect();
     let map = trajectory_figure(
         arena,

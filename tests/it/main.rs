@@ -13,6 +13,7 @@ mod support;
 mod cli_batch;
 mod cli_robot;
 mod cli_run;
+mod controls;
 mod dataset_moth;
 mod dataset_pipeline;
 mod external;

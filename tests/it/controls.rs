@@ -1,0 +1,140 @@
+//! The rehearsal's controls: a blind upwind drive and the GP with the source off. The drive
+//! goes straight upwind whatever the odour, at the speed every built-in controller scales from
+//! the moth; the no-odour arena is the rehearsal's arena with only its source amount zeroed,
+//! so the two batches pair trial by trial.
+use std::path::PathBuf;
+
+use cpt_arena::arena::Arena;
+use cpt_arena::experiment::{ControllerKind, Setup};
+
+use crate::support::cli::{run, stderr};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn upwind(arena: &std::path::Path) -> Setup {
+    Setup::builder(arena)
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Upwind)
+        .build()
+        .unwrap()
+}
+
+/// From robot-open's start 1.5 m straight downwind of the source, the drive holds the wind axis
+/// and its heading and arrives when it has covered the distance to the success circle at its
+/// speed: distance / speed.
+#[test]
+fn the_blind_upwind_drive_goes_straight_up_the_wind_axis() {
+    let arena = root().join("arenas/robot-open.toml");
+    let run = upwind(&arena).run(3, 0, true).unwrap().result;
+    assert_eq!(run.outcome.as_str(), "success");
+    let max_y = run
+        .trajectory
+        .iter()
+        .map(|r| r.y_m.abs())
+        .fold(0.0, f64::max);
+    assert!(max_y < 0.02, "strayed {max_y} m off the axis");
+    let turn = run
+        .trajectory
+        .iter()
+        .map(|r| (r.heading_rad - run.start.heading_rad).abs())
+        .fold(0.0, f64::max);
+    assert!(turn < 0.05, "turned {turn} rad");
+    // The steady speed, from the middle of the run.
+    let rows = &run.trajectory;
+    let (a, b) = (&rows[rows.len() / 4], &rows[rows.len() * 3 / 4]);
+    let speed = (a.x_m - b.x_m) / (b.t_s - a.t_s);
+    assert!(speed > 0.05, "{speed} m/s");
+    let to_circle = 1.5 - 0.25;
+    let t = run.time_to_source_s.unwrap();
+    assert!(
+        (t - to_circle / speed).abs() < 0.25 * t,
+        "arrived at {t} s, distance / speed = {} s",
+        to_circle / speed
+    );
+}
+
+/// Blind means blind: with the source off the drive's trajectory is the same, bit for bit.
+#[test]
+fn the_blind_upwind_drive_does_not_sense_the_odour() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("arenas/robot-open.toml")).unwrap();
+    let blank = text.replace("amount_ppm_m3 = 0.006 ", "amount_ppm_m3 = 0.0 ");
+    assert_ne!(blank, text);
+    let path = tmp.path().join("blank.toml");
+    std::fs::write(&path, blank).unwrap();
+    let with = upwind(&root().join("arenas/robot-open.toml"))
+        .run(5, 0, true)
+        .unwrap();
+    let without = upwind(&path).run(5, 0, true).unwrap();
+    let pose = |r: &cpt_arena::trial::TrialResult| {
+        r.trajectory
+            .iter()
+            .map(|s| (s.x_m.to_bits(), s.y_m.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(pose(&with.result), pose(&without.result));
+    // ... while what it sensed differs: odour on the way in, clean air without.
+    let peak = |r: &cpt_arena::trial::TrialResult| {
+        r.trajectory.iter().map(|s| s.volts).fold(0.0, f64::max)
+    };
+    assert!(
+        peak(&with.result) > peak(&without.result) + 0.05,
+        "{} V against {} V",
+        peak(&with.result),
+        peak(&without.result)
+    );
+}
+
+/// The default rehearsal runs both controls on the same seeds, prints their rows and what the
+/// odour earns, and the no-odour arena is the rehearsal's own with the source off.
+#[test]
+fn a_rehearsal_shows_the_controls_and_what_the_odour_earns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&["rehearse", "--trials", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    for row in ["upwind ", "gp-no-odour "] {
+        assert!(
+            text.lines().any(|l| l.starts_with(row)),
+            "no {row}row: {text}"
+        );
+        assert!(out.join(row.trim()).join("trials.jsonl").is_file());
+    }
+    assert!(text.contains("What the odour earns: GP"), "{text}");
+    assert!(
+        text.contains("A blind upwind drive reaches the source in 3/3"),
+        "{text}"
+    );
+    let blank = Arena::load(out.join("gp-no-odour/arena.toml")).unwrap();
+    let original = Arena::load(root().join("arenas/robot-open.toml")).unwrap();
+    assert_eq!(blank.plume.amount_ppm_m3, 0.0);
+    assert_eq!(blank.wind, original.wind);
+    assert_eq!(blank.starts, original.starts);
+    // Paired: the same trial seeds in both GP batches.
+    let seeds = |dir: &str| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(out.join(dir).join("trials.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["seeds"].clone())
+            .collect()
+    };
+    assert_eq!(seeds("gp"), seeds("gp-no-odour"));
+
+    // Without the controls: the contenders only.
+    let out2 = tmp.path().join("r2");
+    let o = run(&[
+        "rehearse",
+        "--trials",
+        "2",
+        "--controls=false",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(!text.contains("upwind"), "{text}");
+    assert!(!out2.join("gp-no-odour").exists());
+}
