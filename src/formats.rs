@@ -203,7 +203,8 @@
 //!
 //! Trial index, start index, seeds, outcome (`success`, `left_field`, `timeout`,
 //! `numerical_error`, `controller_error`), time to source (s, null unless a success), end time (s), path length
-//! (m), sinuosity (path length / start-to-source distance), final distance (m), the SHA-256 of
+//! (m), sinuosity (path length over the straight distance from the start to the success circle:
+//! 1 for a straight approach), final distance (m), the SHA-256 of
 //! the inputs and the program version; `wheel_factors` (FL, FR, RL, RR) only when the robot
 //! has a `motor.wheel_spread`; `controller_error` (`t_s`, `reason`, the program's last
 //! `stderr` lines) only when an external program failed. See

@@ -73,24 +73,27 @@ pub fn warn(warning: Option<&str>) {
     }
 }
 
-/// Prints a batch summary on one line of standard error, after `label`: successes out of the
+/// Prints a batch summary on one line of standard output, after `label`: successes out of the
 /// trials counted, the success rate with its 95 % Wilson interval, the median time to source
-/// with its quartiles (s, over successes) and the sinuosity's mean +- standard deviation; `-`
-/// where there is no value (no success, or no trial with a sinuosity).
-pub fn print_summary(label: &str, s: &Summary) {
+/// with its quartiles (s, over successes) and the sinuosity's mean +- standard deviation
+/// ([`SINUOSITY`]); `-` where there is no value (no success, or no trial with a sinuosity).
+pub fn print_summary(label: &str, s: &Summary) -> Result<(), super::output::StdoutError> {
     let t = s.time_to_source_s.as_ref().map_or("-".to_string(), |q| {
         format!("{:.1} s [{:.1}, {:.1}]", q.median, q.q1, q.q3)
     });
-    errln!(
-        "{label}: {}/{} successes, rate {:.1} % (95 % CI {:.1}-{:.1} %), time to source {t}, sinuosity {}",
+    outln!(
+        "{label}: {}/{} successes, rate {:.1} % (95 % CI {:.1}-{:.1} %), time to source {t}, sinuosity {} (1 = straight)",
         s.successes,
         s.n,
         100.0 * s.rate,
         100.0 * s.rate_ci95[0],
         100.0 * s.rate_ci95[1],
         sinuosity(s)
-    );
+    )
 }
+
+/// What the sinuosity index printed beside a table is [paper eq. 5.1].
+pub const SINUOSITY: &str = "Sinuosity: the path's length over the straight distance from the start to the success circle (1 for a straight approach to the source, more the more the path winds) [paper eq. 5.1].";
 
 /// The sinuosity's mean +- standard deviation, or `-` without any.
 pub fn sinuosity(s: &Summary) -> String {
@@ -143,7 +146,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
             print_summary(
                 &format!("{} ({})", setup.inputs.controller, args.out.display()),
                 &summary,
-            );
+            )?;
             Ok(ExitCode::SUCCESS)
         }
         Err(e @ BatchError::Interrupted { .. }) => {

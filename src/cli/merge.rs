@@ -7,11 +7,11 @@ use super::flags::MergeArgs;
 
 /// Runs `cpt-arena merge`: merges the shard directories into `--out` ([`merge_shards`]: the
 /// `experiment.json`, `trials.jsonl` and `summary.json` one machine would have written), prints
-/// the merged summary to standard error and returns exit code 0. A directory that is not a
+/// the merged summary to standard output and returns exit code 0. A directory that is not a
 /// finished shard of the same batch, a shard given twice, a missing shard, and unreadable or
 /// unwritable files are errors.
 pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
     let summary = merge_shards(&args.dirs, &args.out)?;
-    super::batch::print_summary(&format!("merged ({})", args.out.display()), &summary);
+    super::batch::print_summary(&format!("merged ({})", args.out.display()), &summary)?;
     Ok(ExitCode::SUCCESS)
 }

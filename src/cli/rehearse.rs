@@ -98,6 +98,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 .map_or("-".into(), |q| format!("median {:.1} s", q.median))
         )?;
     }
+    outln!("{}", super::batch::SINUOSITY)?;
     let mut warned = false;
     for r in &rehearsal.results {
         if let (Some(false), Some(p)) = (r.paper_inside(), r.paper) {

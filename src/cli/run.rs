@@ -14,7 +14,7 @@ use super::flags::RunArgs;
 /// - `trajectory.csv` (`t_s,x_m,y_m,heading_rad,volts,state`): one row per sensor sample;
 /// - `trajectory.svg`: the path over the trial's mean plume.
 ///
-/// Prints a one-line result to standard error. Returns exit code 0 whatever the trial's outcome;
+/// Prints a one-line result to standard output. Returns exit code 0 whatever the trial's outcome;
 /// unreadable inputs, a trial that cannot start and unwritable files are errors.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let controller = super::controller_spec(args.controller, &args.external)?;
@@ -27,8 +27,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     )?;
     let record = run_one(&setup, args.seed, &args.out)?;
     let r = &record.result;
-    errln!(
-        "{}: {} after {:.1} s, path {:.2} m, sinuosity {:.2}, final distance {:.3} m -> {}",
+    outln!(
+        "{}: {} after {:.1} s, path {:.2} m, sinuosity {:.2} (1 = straight), final distance {:.3} m -> {}",
         setup.inputs.controller,
         r.outcome.as_str(),
         r.end_time_s,
@@ -36,6 +36,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         r.sinuosity,
         r.final_distance_m,
         args.out.display()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }

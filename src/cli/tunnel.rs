@@ -126,6 +126,7 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
             tests
         )?;
     }
+    outln!("{}", super::batch::SINUOSITY)?;
     if let Some((k, n, lo, hi)) = paper_figure("moths") {
         outln!()?;
         outln!(

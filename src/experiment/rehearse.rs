@@ -241,18 +241,10 @@ impl RehearsalPlan {
                 .scale(spec.scale)
                 .build()?;
             setups.push((UPWIND_CONTROL, Role::Control, upwind));
-            let blank = write_blank_arena(&spec.arena, &spec.out.join(NO_ODOUR_CONTROL))?;
-            let model = model_or_default(ControllerKind::Gp, spec.model.as_deref());
-            let no_odour = Setup::builder(&blank)
-                .robot(&spec.robot)
-                .controller(ControllerKind::Gp)
-                .model(model.as_deref())
-                .sharing_model_of(Some(&setups[0].2))
-                .scale(spec.scale)
-                .build()?;
-            setups.push((NO_ODOUR_CONTROL, Role::Control, no_odour));
         }
-        let rows = spec.trials.saturating_mul(setups.len() as u64);
+        // The no-odour control's setup is built by `run`, once its arena file may be written.
+        let batches = setups.len() + usize::from(spec.controls);
+        let rows = spec.trials.saturating_mul(batches as u64);
         let warning = check_work(&setups[0].2.arena, rows, jobs, &format!("{rows} trials"))?;
         Ok(RehearsalPlan {
             spec,
@@ -297,15 +289,30 @@ impl RehearsalPlan {
         stop: &AtomicBool,
     ) -> Result<Rehearsal, RehearsalError> {
         let spec = &self.spec;
-        let rows = spec.trials.saturating_mul(self.setups.len() as u64);
+        let batches = self.setups.len() + usize::from(spec.controls);
+        let rows = spec.trials.saturating_mul(batches as u64);
         crate::util::probe_output_dir(&spec.out, rows.saturating_mul(ROW_BYTES_ESTIMATE))?;
+        let no_odour = if spec.controls {
+            let blank = write_blank_arena(&spec.arena, &self.batch_dir(NO_ODOUR_CONTROL))?;
+            let model = model_or_default(ControllerKind::Gp, spec.model.as_deref());
+            let setup = Setup::builder(&blank)
+                .robot(&spec.robot)
+                .controller(ControllerKind::Gp)
+                .model(model.as_deref())
+                .sharing_model_of(Some(&self.setups[0].2))
+                .scale(spec.scale)
+                .build()?;
+            Some((NO_ODOUR_CONTROL, Role::Control, setup))
+        } else {
+            None
+        };
         let options = BatchOptions {
             jobs: self.jobs,
             resume: true,
             record: false,
         };
         let mut results = Vec::new();
-        for &(controller, role, ref setup) in &self.setups {
+        for &(controller, role, ref setup) in self.setups.iter().chain(&no_odour) {
             let kind = setup.controller.kind();
             let dir = self.batch_dir(controller);
             let experiment = Experiment::new(
@@ -372,6 +379,8 @@ impl RehearsalPlan {
                 runs.push(None);
             }
         }
+        // The no-odour control, built by `run`, is a bar only.
+        runs.resize_with(results.len(), || None);
         let controllers: Vec<RehearsedController> = results
             .iter()
             .zip(&runs)

@@ -73,8 +73,9 @@ pub struct TrialResult {
     pub end_time_s: f64,
     /// Length of the robot centre's path, m.
     pub path_length_m: f64,
-    /// Path length / start-to-source distance (1 for a straight path) [paper eq. 5.1]; NaN when
-    /// the start is at the source.
+    /// The sinuosity index [paper eq. 5.1]: path length over the shortest path to success, the
+    /// straight distance from the start to the success circle, so 1 for a straight approach to
+    /// the source and more the more the path winds; NaN when the start is inside the circle.
     pub sinuosity: f64,
     /// Distance from the robot centre to the source at the end, m.
     pub final_distance_m: f64,
@@ -484,14 +485,15 @@ impl Observer for TrajectoryRecorder {
 impl TrialResult {
     /// The metrics of a run of the core that began at `start`.
     fn from_run(arena: &Arena, start: Pose2, end: RunEnd, trajectory: Vec<TrajectoryRow>) -> Self {
-        let start_distance = arena.distance_to_source(start.x_m, start.y_m);
+        // The shortest path to success ends on the success circle, not at the source.
+        let shortest = arena.distance_to_source(start.x_m, start.y_m) - arena.success_radius_m;
         TrialResult {
             outcome: end.outcome,
             time_to_source_s: end.time_to_source_s,
             end_time_s: end.end_time_s,
             path_length_m: end.path_length_m,
-            sinuosity: if start_distance > 0.0 {
-                end.path_length_m / start_distance
+            sinuosity: if shortest > 0.0 {
+                end.path_length_m / shortest
             } else {
                 f64::NAN
             },

@@ -61,7 +61,8 @@ fn straight_upwind_reaches_the_source() {
     // 1.25 m at 0.2 m/s, plus the motors' 80 ms lag and the first tick's wait.
     let t = r.time_to_source_s.unwrap();
     assert!((t - 1.25 / 0.2).abs() < 0.3, "{t}");
-    assert!(r.sinuosity > 0.8 && r.sinuosity < 0.9, "{}", r.sinuosity);
+    // Straight to the success circle: a sinuosity of one [paper eq. 5.1].
+    assert!((r.sinuosity - 1.0).abs() < 0.02, "{}", r.sinuosity);
     assert!(r.final_distance_m <= 0.25);
     assert!(!r.trajectory.is_empty());
 }

@@ -284,7 +284,14 @@ fn path_deltas(xs: &[i32], ys: &[i32]) -> Vec<i32> {
 }
 
 fn check_row(row: &TrialRecord, got: &TrialRecord) -> Result<(), ViewError> {
-    let describe = |r: &TrialRecord| format!("{} at {} s", r.outcome.as_str(), r.end_time_s);
+    // Name what differs: the outcome and end time, else the path's length to the last digit.
+    let describe = |r: &TrialRecord| {
+        if row.outcome == got.outcome && row.end_time_s == got.end_time_s {
+            format!("a path of {:?} m", r.path_length_m)
+        } else {
+            format!("{} at {} s", r.outcome.as_str(), r.end_time_s)
+        }
+    };
     if row.outcome != got.outcome
         || row.end_time_s != got.end_time_s
         || row.path_length_m != got.path_length_m

@@ -80,3 +80,48 @@ fn the_committed_baseline_passes_its_own_gate() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// The committed baseline is what this build writes: every row of it, re-run from its own
+/// experiment, is the same line, byte for byte. When an intended change moves results, this
+/// fails; regenerate the baseline with (and say why in the commit):
+/// `rm -r tests/baselines/robot-open-gp && cargo run --release -- batch --arena
+/// arenas/robot-open.toml --controller gp --trials 200 --seed 1 --out
+/// tests/baselines/robot-open-gp`.
+#[test]
+fn the_committed_baseline_is_what_this_build_writes() {
+    let base = root().join("tests/baselines/robot-open-gp");
+    let experiment: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(base.join("experiment.json")).unwrap())
+            .unwrap();
+    let regenerate = "stale baseline: regenerate it (see this test's comment)";
+    // Its inputs are the shipped files as they are now.
+    for (key, file) in [
+        ("arena", "arenas/robot-open.toml"),
+        ("robot_urdf", "robots/mecanum.urdf"),
+        ("robot_toml", "robots/mecanum.toml"),
+        ("model", "robots/moth-gp.json"),
+    ] {
+        let sha = cpt_arena::util::sha256_hex(&std::fs::read(root().join(file)).unwrap());
+        assert_eq!(
+            experiment["inputs"][key]["sha256"].as_str(),
+            Some(sha.as_str()),
+            "{file} changed since the baseline was made; {regenerate}"
+        );
+    }
+    let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Gp)
+        .model(Some(&root().join("robots/moth-gp.json")))
+        .build()
+        .unwrap();
+    let seed = experiment["master_seed"].as_u64().unwrap();
+    let rows = std::fs::read_to_string(base.join("trials.jsonl")).unwrap();
+    let lines: Vec<&str> = rows.lines().collect();
+    assert_eq!(lines.len() as u64, experiment["trials"].as_u64().unwrap());
+    // Every fourth row: the same draws of the same code paths, at a quarter of the cost.
+    for (i, line) in lines.iter().enumerate().step_by(4) {
+        let run = setup.run(seed, i as u64, false).unwrap();
+        let now = serde_json::to_string(&run.record).unwrap();
+        assert_eq!(&now, line, "trial {i}: {regenerate}");
+    }
+}
