@@ -1,4 +1,4 @@
-//! The plume's statistics against the targets of issue 15 (MODELS.md section 4b): robot-open's
+//! The plume's statistics against the targets of issue 15 (docs/MODELS.md section 4b): robot-open's
 //! probes sensed like the robot's MiCS5524 (10 Hz, noise, ADC; detection 0.03 V over clean air,
 //! P-Moth's hit rule), its width table, and the tunnel's pulse detection near the source
 //! (paper figure 6c: the array's 100 Hz sensors, rising edges of 0.05 V over a 0.5 s minimum,

@@ -82,7 +82,7 @@
 //! # Robot TOML (beside the URDF)
 //!
 //! What URDF cannot hold. `urdf` is relative to the TOML; `[sensor]` may be left out (the
-//! defaults of MODELS.md section 5). A URDF without a link for the gas sensor takes a
+//! defaults of docs/MODELS.md section 5). A URDF without a link for the gas sensor takes a
 //! `[sensor_mount]` table instead of `sensor_link`: `link = "base_link"` and
 //! `xyz_m = [0.12, 0.0, 0.05]`, the inlet's offset in that link's frame (m). A key written in
 //! the wrong table is refused with the table it belongs in. See

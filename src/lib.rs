@@ -9,7 +9,7 @@
 //!   stream), [`stats`] (Wilson, Fisher, McNemar, t), [`util`] (hashes, atomic writes, input
 //!   and output checks);
 //! - [`sensor`]: the MiCS5524 breakout and its ADC (ppm to volts), its sample clock, edge
-//!   counts, the floor array's sensors; [`gp`]: Gaussian-process regression (MODELS.md section
+//!   counts, the floor array's sensors; [`gp`]: Gaussian-process regression (docs/MODELS.md section
 //!   7): fit, predict, sample, model files;
 //! - [`arena`]: the arena file (field, boundary, source, start poses, fan, emission, obstacles,
 //!   clocks, the sensor array's grid), valid by type once loaded ([`arena::ValidArena`]);

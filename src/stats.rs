@@ -1,4 +1,4 @@
-//! Statistics of success rates (MODELS.md section 10), plain functions of counts and samples
+//! Statistics of success rates (docs/MODELS.md section 10), plain functions of counts and samples
 //! that the training pipeline and the experiments share: the Wilson score interval, Fisher's
 //! exact test for two independent batches and McNemar's exact test for two batches on the same
 //! seeds, each one-sided ("is the candidate worse than the base?"), and Student's t. Exact sums

@@ -1,7 +1,7 @@
 //! The arena: the field the robot (or moth) searches, its boundary, the odour source, the start
 //! poses, the fan, the valve schedule, the obstacles, the success rule and the clocks.
 //!
-//! Arenas are TOML files (`arenas/*.toml`, SI units throughout, see MODELS.md section 2) or are
+//! Arenas are TOML files (`arenas/*.toml`, SI units throughout, see docs/MODELS.md section 2) or are
 //! built in code. Either way they pass through [`Arena::validate`] once; the simulation core then
 //! trusts them. Every problem is reported with the file and the field it concerns.
 use std::path::{Path, PathBuf};
@@ -42,7 +42,7 @@ impl Source {
     }
 }
 
-/// The fan flow: uniform speed along a direction (MODELS.md section 3).
+/// The fan flow: uniform speed along a direction (docs/MODELS.md section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wind {
@@ -135,7 +135,7 @@ impl Emission {
     }
 }
 
-/// The clocks of a trial (MODELS.md section 1). Every clock is a whole multiple of the physics step.
+/// The clocks of a trial (docs/MODELS.md section 1). Every clock is a whole multiple of the physics step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Steps {
@@ -256,7 +256,7 @@ pub struct Arena {
     /// The clocks (`[steps]`); the paper's values by default.
     #[serde(default)]
     pub steps: Steps,
-    /// The synthetic plume's parameters (`[plume]`, MODELS.md sections 3 and 4).
+    /// The synthetic plume's parameters (`[plume]`, docs/MODELS.md sections 3 and 4).
     #[serde(default)]
     pub plume: PlumeConfig,
     /// The floor sensor array of a wind tunnel (`[sensor_array]`), if it has one.

@@ -1,5 +1,5 @@
 //! The `[plume]` table of an arena file: the meander, filament and wake parameters of the
-//! synthetic plume (MODELS.md sections 3, 4 and 4b; the model is documented in
+//! synthetic plume (docs/MODELS.md sections 3, 4 and 4b; the model is documented in
 //! the `plume` module). Every field has a documented default, so the table (and any field in it)
 //! may be left out. Defaults suit the robot scale (a 1.8 m field at 0.85 m/s, a fan-driven room
 //! flow); the wind-tunnel files override the meander and the dispersion (a flow straightener).
@@ -7,7 +7,7 @@
 //! How the robot-scale defaults were chosen (issue 15): the source amount and the filament growth
 //! are physical values; the meander and the puff break-up were then chosen so that robot-open,
 //! sensed like the robot's MiCS5524 (10 Hz, noise, ADC; detection 0.03 V over clean air, P-Moth's
-//! hit rule), shows the statistics of real plumes (MODELS.md 4b: Mylne and Mason 1991; Murlis et
+//! hit rule), shows the statistics of real plumes (docs/MODELS.md 4b: Mylne and Mason 1991; Murlis et
 //! al. 1992; Gifford 1959): on-axis intermittency 0.3-0.6 at 0.75 and 1.5 m downwind, at most
 //! 0.2 at 0.2 m off axis, a puff in 0.4-0.85 of the 1 s periods at 1.5 m with peak CV at least
 //! 0.8, and an instantaneous centre scatter at least 1.5 times the instantaneous half-width.

@@ -536,7 +536,7 @@ pub struct PlumeArgs {
     /// Window of the recent minimum of the edge detector, s.
     #[arg(long, default_value_t = 0.5)]
     pub window_s: f64,
-    /// Sensor parameters (TOML, the fields of a `[sensor]` table); default MODELS.md 5.
+    /// Sensor parameters (TOML, the fields of a `[sensor]` table); default docs/MODELS.md 5.
     #[arg(long)]
     pub sensor: Option<PathBuf>,
 }
@@ -573,7 +573,7 @@ pub struct PlumeFitArgs {
     /// Most evaluations of the objective (each simulates the log's span per seed) [default: 60].
     #[arg(long)]
     pub max_evaluations: Option<usize>,
-    /// The simulated sensor (TOML, the fields of a `[sensor]` table); default MODELS.md 5.
+    /// The simulated sensor (TOML, the fields of a `[sensor]` table); default docs/MODELS.md 5.
     #[arg(long)]
     pub sensor: Option<PathBuf>,
 }
@@ -727,7 +727,7 @@ pub struct SynthArgs {
 /// Flags of `cpt-arena dataset build`.
 #[derive(Debug, Args)]
 pub struct BuildArgs {
-    /// Directory of recording CSVs (frame,t_s,x_m,y_m,heading_rad,s00..; see the README).
+    /// Directory of recording CSVs (frame,t_s,x_m,y_m,heading_rad,s00..; docs/FORMATS.md, "Recording CSV").
     #[arg(long)]
     pub recordings: PathBuf,
     /// The arena the recordings were made in (its `[sensor_array]` gives the sensor positions).

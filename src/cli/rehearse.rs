@@ -115,7 +115,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     }
     if warned {
         warn(Some(
-            "note: README, \"What the simulator does not reproduce\", gives the measured reasons; P-Moth's rate depends steeply on the sensor's noise (the robot TOML's [sensor] noise_v): measure your robot's in clean air (README, \"Guide: rehearse your own robot\", step 2)",
+            "note: docs/FIDELITY.md, \"What the simulator does not reproduce\", gives the measured reasons; P-Moth's rate depends steeply on the sensor's noise (the robot TOML's [sensor] noise_v): measure your robot's in clean air (README, \"Guide: rehearse your own robot\", step 2)",
         ));
     }
     print_controls(&rehearsal)?;

@@ -1,4 +1,4 @@
-//! The data-driven controller [paper 4.3, 6.1; MODELS.md 7]: random walk until four samples
+//! The data-driven controller [paper 4.3, 6.1; docs/MODELS.md 7]: random walk until four samples
 //! exist; then, every control period, the last four sensor values (C_t, C_t-1, C_t-2, C_t-3)
 //! go through the GP model, a displacement (dx, dy) is drawn from N(mu, sigma) [paper eq. 4.5],
 //! multiplied by the displacement scale, and executed as the velocity that covers it in one

@@ -1,4 +1,4 @@
-//! Controllers: what the robot does with its sensor samples (paper section 6.1, MODELS.md 9).
+//! Controllers: what the robot does with its sensor samples (paper section 6.1, docs/MODELS.md 9).
 //!
 //! At every control tick (0.4 s on the paper's robot) a controller receives the sensor samples
 //! taken since the last tick (10 Hz, in volts) and returns a body-frame motion for the next

@@ -1,4 +1,4 @@
-//! P-Moth, the programmed silkworm moth [lit: Kanzaki 1992; MODELS.md 9]: on a hit, surge; then
+//! P-Moth, the programmed silkworm moth [lit: Kanzaki 1992; docs/MODELS.md 9]: on a hit, surge; then
 //! zigzag (pivot turns of 1.2, 1.9 and 2.1 s at about 1 rad/s, alternating, the first away from
 //! the hit side); then loop (turn on the spot) until the next hit.
 //!

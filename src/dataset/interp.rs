@@ -1,7 +1,7 @@
 //! Appendix A: the odour stimulus at the moth, a Gaussian-process interpolation of the array's
 //! voltages to the moth's position at every camera frame.
 //!
-//! Model (MODELS.md 7, the kernel of the paper's eq. 4.1 as scikit-learn writes it): within a
+//! Model (docs/MODELS.md 7, the kernel of the paper's eq. 4.1 as scikit-learn writes it): within a
 //! window of `window_frames` consecutive frames, frame f's voltages are
 //! `v_f(p) = m_f + sigma_w g_f(p)`, with `m_f` the mean of that frame's sensors, `sigma_w` the
 //! window's pooled spread about those means (at least [`MIN_SCALE_V`]), and independent

@@ -1,5 +1,5 @@
 //! The paper's training pipeline (Okajima et al. 2021, sections 3-4 and appendices A-B;
-//! MODELS.md sections 2, 5, 7, 8 and 9): a wind tunnel with a 9 x 3 floor array of MiCS5524
+//! docs/MODELS.md sections 2, 5, 7, 8 and 9): a wind tunnel with a 9 x 3 floor array of MiCS5524
 //! sensors ([`crate::sensor::SensorArray`]), a synthetic silkworm moth walking under the plume ([`moth`]),
 //! per-trial recordings at 15 Hz ([`recording`], the documented CSV format that real
 //! recordings use too), the GP interpolation of the array to the moth (appendix A,
@@ -23,8 +23,8 @@
 //! Mirror images ([`rows::mirror_row`], on by default: [`DEFAULT_MIRROR`]): each training row
 //! also enters as its mirror image about the wind axis (the same inputs, dy -> -dy), and the
 //! row cap keeps a row with its image. The tunnel, its plume and the moth's inputs are
-//! mirror-symmetric, so a mean crosswind displacement is a finite-sample artefact; the README's
-//! training-pipeline section gives the statistics that decided the default. `--mirror=false`
+//! mirror-symmetric, so a mean crosswind displacement is a finite-sample artefact; docs/FIDELITY.md
+//! ("Mirror images: a model with no side") gives the statistics that decided the default. `--mirror=false`
 //! is the paper's literal procedure.
 //!
 //! Seeds: every moth's parameters, every trial's plume, sensor noise and start heading, the

@@ -1,4 +1,4 @@
-//! The synthetic silkworm moth (MODELS.md 8.2 and 9) and one wind-tunnel trial with it.
+//! The synthetic silkworm moth (docs/MODELS.md 8.2 and 9) and one wind-tunnel trial with it.
 //!
 //! The moth is grounded in what walking male *Bombyx mori* do (every parameter of
 //! [`MothParams`] names its source):
@@ -53,7 +53,7 @@ pub struct MothParams {
     /// Pivot-turn durations of the zigzag, s [lit: 1.2, 1.9, 2.1].
     pub zigzag_s: [f64; 3],
     /// Walking speed while turning (zigzag and loop), m/s. P-Moth pivots on the spot
-    /// (MODELS.md 9); a walking silkworm moth keeps moving while it turns (Kanzaki et al. 1992
+    /// (docs/MODELS.md 9); a walking silkworm moth keeps moving while it turns (Kanzaki et al. 1992
     /// draw its zigzag and loops as walked curves) [ours: 0.004, chosen so that the mean speed
     /// over a trial matches the paper's "around 11 mm/s" (paper 4.3 (C)); measured with the
     /// fanned sector: 10.3 mm/s over 200 trials, `dataset synth --moths 100 --seed 7`].

@@ -1,6 +1,6 @@
 //! Regression gate between two batches: is the candidate's success rate worse than the base's?
 //! McNemar's exact test when both ran on the same seeds (paired by trial index), Fisher's exact
-//! test otherwise; both one-sided (MODELS.md section 10).
+//! test otherwise; both one-sided (docs/MODELS.md section 10).
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -1,6 +1,6 @@
 //! Experiments built on the trial runner: one configured experiment ([`Setup`]: arena, robot,
 //! controller, scale), its trials indexed 0, 1, 2, ... with seeds derived from (master seed,
-//! index) alone, and the statistics over them (MODELS.md section 10).
+//! index) alone, and the statistics over them (docs/MODELS.md section 10).
 //!
 //! Every experiment a subcommand of `cpt-arena` runs is here, as a plan checked before any
 //! work ([`limits`]: trial and thread counts, the [`cost`] estimate) and one call that runs it

@@ -79,7 +79,7 @@ pub enum GpError {
         /// Rows needed.
         min: usize,
     },
-    /// An output column has zero variance: normalisation (MODELS.md section 7) is undefined and
+    /// An output column has zero variance: normalisation (docs/MODELS.md section 7) is undefined and
     /// the likelihood has no maximum in the bounds.
     #[error("output column {column} is constant ({value}): nothing to learn")]
     ConstantOutput {

@@ -1,4 +1,4 @@
-//! Fitting: the log marginal likelihood (LML) of MODELS.md section 7 with its analytic gradient
+//! Fitting: the log marginal likelihood (LML) of docs/MODELS.md section 7 with its analytic gradient
 //! in log-parameter space, and its maximisation by L-BFGS-B (the `basin` crate's port of the
 //! Fortran v3.0 code that SciPy wraps) from the initial hyperparameters and from seeded restarts.
 //!

@@ -1,4 +1,4 @@
-//! The kernel of MODELS.md section 7: constant x RBF (isotropic or ARD) + white noise,
+//! The kernel of docs/MODELS.md section 7: constant x RBF (isotropic or ARD) + white noise,
 //! `k(x, x') = c exp(-|(x - x') / l|^2 / 2) + s [x = x']`, with scikit-learn's `alpha = 1e-10`
 //! added to the training diagonal.
 //!

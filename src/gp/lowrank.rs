@@ -1,4 +1,4 @@
-//! Fast variance path (MODELS.md section 7, "low-rank variance"): the top eigenpairs of K.
+//! Fast variance path (docs/MODELS.md section 7, "low-rank variance"): the top eigenpairs of K.
 //!
 //! With `K = c R + sigma^2 I = U diag(mu) U^T` (`sigma^2 = s + alpha + jitter`,
 //! `mu_i = lambda_i + sigma^2`, `lambda_i` the eigenvalues of `c R`), the exact quadratic form is

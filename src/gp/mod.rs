@@ -1,4 +1,4 @@
-//! Gaussian-process regression engine (MODELS.md section 7): the data-driven model of the
+//! Gaussian-process regression engine (docs/MODELS.md section 7): the data-driven model of the
 //! controller, fitted as the paper fitted it with scikit-learn 1.9.1, and fast enough to run
 //! inside thousands of simulated trials. Knows nothing about plumes or robots.
 //!

@@ -1,4 +1,4 @@
-//! The fitted model and its predictions (MODELS.md section 7):
+//! The fitted model and its predictions (docs/MODELS.md section 7):
 //! `mu = k*^T alpha`, `var = k** - |L^-1 k*|^2` with `k** = c + s` (the white noise is on K's
 //! diagonal, not in k*: scikit-learn's convention), then un-normalised per output.
 use faer::dyn_stack::{MemBuffer, MemStack};

@@ -1,4 +1,4 @@
-//! The synthetic plume (MODELS.md sections 3, 4 and 4b): the wind of [`WindField`] carries
+//! The synthetic plume (docs/MODELS.md sections 3, 4 and 4b): the wind of [`WindField`] carries
 //! Gaussian filaments ("puffs") released at the source on the valve schedule. The concentration
 //! at a point is the sum of the filaments' normalised 3-D Gaussians, in ppm.
 //!

@@ -1,4 +1,4 @@
-//! The wind (MODELS.md section 3): the fan's uniform mean flow U; a meander, the lateral
+//! The wind (docs/MODELS.md section 3): the fan's uniform mean flow U; a meander, the lateral
 //! velocity of eddies larger than the plume, drawn in the wind frame at the source and carried
 //! downwind with the mean flow; the potential flow around each obstacle with extra mixing in its
 //! wake; and side walls that the flow does not cross.

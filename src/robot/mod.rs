@@ -1,5 +1,5 @@
 //! The Mecanum robot: its description (a URDF plus a TOML beside it), its wheels and slip, its
-//! motors and the feedforward inner loop (MODELS.md section 6).
+//! motors and the feedforward inner loop (docs/MODELS.md section 6).
 //!
 //! - [`Robot::load`] reads `robots/NAME.urdf` and `robots/NAME.toml` (either path may be given).
 //! - [`wheels::MecanumDrive`]: inverse kinematics and the slip contact solved per physics step.

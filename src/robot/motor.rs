@@ -1,4 +1,4 @@
-//! DC motors and the PWM calibration table (MODELS.md section 6, "Motors").
+//! DC motors and the PWM calibration table (docs/MODELS.md section 6, "Motors").
 //!
 //! The true motor maps a PWM count to a steady wheel speed: zero inside the dead band, linear up
 //! to `max_wheel_speed_rad_s` at `pwm_max` (saturation), times the mismatch factor; the wheel

@@ -1,4 +1,4 @@
-//! The robot TOML beside the URDF: what URDF cannot hold (MODELS.md section 6).
+//! The robot TOML beside the URDF: what URDF cannot hold (docs/MODELS.md section 6).
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -52,7 +52,7 @@ pub struct RobotParams {
     pub motor: MotorParams,
     /// The PWM calibration table the feedforward loop inverts (`[calibration]`).
     pub calibration: CalibrationTable,
-    /// The robot's MiCS5524 breakout and ADC (MODELS.md section 5); every field defaults.
+    /// The robot's MiCS5524 breakout and ADC (docs/MODELS.md section 5); every field defaults.
     #[serde(default)]
     pub sensor: Mics5524Params,
 }

@@ -1,4 +1,4 @@
-//! Mecanum wheels: inverse kinematics and the slip contact (MODELS.md section 6).
+//! Mecanum wheels: inverse kinematics and the slip contact (docs/MODELS.md section 6).
 //!
 //! Each wheel drives along the body's x axis at its rim speed r w. Its rollers, whose axles make
 //! the roller angle with the wheel axle, spin freely in one floor direction `free` and cannot
@@ -115,7 +115,7 @@ impl MecanumDrive {
     }
 
     /// Wheel speeds (rad/s, FL, FR, RL, RR) that produce a body velocity without slip.
-    /// With wheels at (+-lx, +-ly) and 45-degree rollers this is MODELS.md's
+    /// With wheels at (+-lx, +-ly) and 45-degree rollers this is docs/MODELS.md's
     /// wFL = (vx - vy - l wz) / r, wFR = (vx + vy + l wz) / r, wRL = (vx + vy - l wz) / r,
     /// wRR = (vx - vy + l wz) / r, l = lx + ly.
     pub fn inverse_kinematics(&self, v: BodyVelocity) -> [f64; 4] {

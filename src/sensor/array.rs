@@ -1,4 +1,4 @@
-//! The wind tunnel's floor sensor array (MODELS.md sections 5 and 8): its configuration
+//! The wind tunnel's floor sensor array (docs/MODELS.md sections 5 and 8): its configuration
 //! (`[sensor_array]` of an arena file), a grid of MiCS5524 sensors, each its own instance of the
 //! `[sensor_array.sensor]` parameters sampled at the array's own rate [paper: 27 sensors, 9 x 3
 //! at 50 mm, 100 Hz], and the simulated array ([`SensorArray`]): every sensor fed by the plume at

@@ -1,4 +1,4 @@
-//! The MiCS5524 alcohol sensor on the Adafruit breakout, read by a 10-bit ADC (MODELS.md
+//! The MiCS5524 alcohol sensor on the Adafruit breakout, read by a 10-bit ADC (docs/MODELS.md
 //! section 5).
 //!
 //! - Steady state: Rs/R0 = min(1, A C^-B), C in ppm.
@@ -96,7 +96,7 @@ pub enum SensorFileError {
 
 impl Mics5524Params {
     /// Reads a sensor file: TOML of the fields of a `[sensor]` table (every field optional, the
-    /// defaults of MODELS.md 5 for the rest), checked with [`Mics5524Params::validate`].
+    /// defaults of docs/MODELS.md 5 for the rest), checked with [`Mics5524Params::validate`].
     pub fn load(path: &std::path::Path) -> Result<Mics5524Params, SensorFileError> {
         let text = crate::util::read_input(path).map_err(|cause| SensorFileError::Read {
             path: path.to_path_buf(),

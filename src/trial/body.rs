@@ -83,10 +83,10 @@ pub struct PointAgent {
     /// plus 6 mm antennae: 0.021].
     pub sensor_ahead_m: f64,
     /// Fastest speed the agent executes, m/s; faster commands are scaled down [ours: 0.05, about
-    /// twice the moth's 26 mm/s surge, MODELS.md 9].
+    /// twice the moth's 26 mm/s surge, docs/MODELS.md 9].
     pub max_speed_mps: f64,
     /// Fastest turn the agent executes, rad/s; faster commands are clamped [ours: 4, four times
-    /// the moth's pivot turns of about 1 rad/s, MODELS.md 9].
+    /// the moth's pivot turns of about 1 rad/s, docs/MODELS.md 9].
     pub max_turn_radps: f64,
     /// Over what time it executes a displacement its controller asks for. Default
     /// [`Pace::MothSpeed`]: the GP's output spans three 15 Hz frames (0.2 s); executed within

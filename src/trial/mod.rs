@@ -1,5 +1,5 @@
 //! Trials: from (arena, body, controller, seeds) to an outcome and its metrics (paper 6.1;
-//! MODELS.md sections 1 and 10). Every run of the crate steps through this module's core
+//! docs/MODELS.md sections 1 and 10). Every run of the crate steps through this module's core
 //! ([`run_agent`], [`stepping`]): [`run_trial`] runs the Mecanum robot, [`run_point_trial`] the
 //! moth-scale point agent (both build the body, its sensor and the streams, and hand them to the
 //! core), the training pipeline's synthetic moth drives its own [`Behaviour`]

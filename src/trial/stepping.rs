@@ -1,5 +1,5 @@
 //! The stepping core: one loop that runs any body through the same clocks, seed streams,
-//! sensor, plume, controller ticks, non-finite checks and outcome rules (paper 5-6; MODELS.md
+//! sensor, plume, controller ticks, non-finite checks and outcome rules (paper 5-6; docs/MODELS.md
 //! sections 1 and 10). Every run of the crate goes through it: a robot trial
 //! ([`super::run_trial`]), a moth-scale point agent ([`super::run_point_trial`]), a behaviour of
 //! its own (the training pipeline's synthetic moth) and runs of the plume alone (plume maps,
@@ -82,7 +82,7 @@ pub struct NumericalError {
     pub module: &'static str,
 }
 
-/// The clocks of a run, as whole numbers of physics steps (MODELS.md 1: every clock is a
+/// The clocks of a run, as whole numbers of physics steps (docs/MODELS.md 1: every clock is a
 /// multiple of the physics step, which the arena loader checks).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clocks {

@@ -1,4 +1,4 @@
-//! The synthetic silkworm moth (MODELS.md 8.2 and 9): its reaction delay, its walls and
+//! The synthetic silkworm moth (docs/MODELS.md 8.2 and 9): its reaction delay, its walls and
 //! obstacles, its per-moth variability, and recordings that read back as they were written.
 use std::path::PathBuf;
 

@@ -16,6 +16,7 @@ mod cli_run;
 mod controls;
 mod dataset_moth;
 mod dataset_pipeline;
+mod docs;
 mod external;
 mod foreign_robots;
 mod fuzz_regressions;

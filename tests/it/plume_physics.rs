@@ -1,4 +1,4 @@
-//! Physical checks of the synthetic plume (MODELS.md sections 3 and 4).
+//! Physical checks of the synthetic plume (docs/MODELS.md sections 3 and 4).
 //! Slow statistical versions: `cargo test --release --test it -- --ignored plume_physics::`.
 use cpt_arena::arena::{Arena, Obstacle};
 use cpt_arena::plume::{Plume, WindField};

@@ -1,4 +1,4 @@
-//! The MiCS5524 model (MODELS.md section 5): the lag, the curve, the ADC.
+//! The MiCS5524 model (docs/MODELS.md section 5): the lag, the curve, the ADC.
 use cpt_arena::sensor::{Mics5524, Mics5524Params};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

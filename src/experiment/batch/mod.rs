@@ -1,5 +1,5 @@
 //! Batches of trials: parallel (rayon), resumable, shardable, byte-identical for any number of
-//! threads (MODELS.md section 10).
+//! threads (docs/MODELS.md section 10).
 //!
 //! Layout of a batch directory:
 //! - `experiment.json`: what the batch is (inputs and their hashes, master seed, trial count,

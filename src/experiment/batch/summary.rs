@@ -1,4 +1,4 @@
-//! `summary.json`: what a batch's finished trials add up to (MODELS.md section 10).
+//! `summary.json`: what a batch's finished trials add up to (docs/MODELS.md section 10).
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};

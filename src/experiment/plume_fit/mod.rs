@@ -53,7 +53,7 @@ pub struct PlumeFitSpec {
     pub seeds: Option<u64>,
     /// Largest number of evaluations; None: [`FitOptions::for_arena`]'s.
     pub max_evaluations: Option<usize>,
-    /// The simulated sensor (TOML, the fields of a `[sensor]` table); None: MODELS.md 5.
+    /// The simulated sensor (TOML, the fields of a `[sensor]` table); None: docs/MODELS.md 5.
     pub sensor: Option<PathBuf>,
 }
 

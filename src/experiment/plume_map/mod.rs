@@ -64,7 +64,7 @@ pub struct PlumeMapSpec {
     pub threshold_v: f64,
     /// Window of the edge detector's recent minimum, s.
     pub window_s: f64,
-    /// Sensor parameters (TOML, the fields of a `[sensor]` table); None: MODELS.md 5.
+    /// Sensor parameters (TOML, the fields of a `[sensor]` table); None: docs/MODELS.md 5.
     pub sensor: Option<PathBuf>,
 }
 

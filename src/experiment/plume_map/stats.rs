@@ -1,4 +1,4 @@
-//! Plume statistics (issue 15; MODELS.md section 4b): what a MiCS5524 at a fixed point sees of
+//! Plume statistics (issue 15; docs/MODELS.md section 4b): what a MiCS5524 at a fixed point sees of
 //! the plume, and how wide the plume is, instantaneously and on average, at given distances
 //! downwind. These back the `plume` command's `probes.csv` and its width table, and the fit of a
 //! plume to a real sensor log ([`crate::experiment::plume_fit`]).
@@ -89,7 +89,7 @@ impl Default for Detection {
 /// How the simulated probes sense and when the statistics start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StatsOptions {
-    /// Each probe's sensor: by default the robot's MiCS5524 at 10 Hz (MODELS.md 5).
+    /// Each probe's sensor: by default the robot's MiCS5524 at 10 Hz (docs/MODELS.md 5).
     pub sensor: Mics5524Params,
     /// The detection rule.
     pub detection: Detection,
