@@ -7,9 +7,10 @@ use cpt_arena::experiment::compare::{compare, compare_allowing_partial};
 use super::flags::CompareArgs;
 
 /// Runs `cpt-arena compare`: tests whether the candidate batch's success rate is worse than the
-/// base's ([`compare`]: McNemar's exact test on the same seeds, Fisher's otherwise, one-sided)
-/// and prints to standard output both rates with their 95 % intervals, the test's p-value and
-/// the verdict, or with `--json` the whole comparison as JSON.
+/// base's ([`compare`]: McNemar's exact test on the trials both ran on the same seeds, Fisher's
+/// otherwise, one-sided) and prints to standard output both rates with their 95 % intervals,
+/// what differs between the two experiments, the test's p-value and the verdict, or with
+/// `--json` the whole comparison as JSON.
 ///
 /// Returns exit code 1 when the candidate is worse at `--alpha` and 0 otherwise. An `--alpha`
 /// outside (0, 1), an unreadable batch, a batch without finished trials, or batches on
@@ -41,9 +42,17 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
                 s.dir
             )?;
         }
-        let detail = c.discordant.map_or(String::new(), |[b, k]| {
-            format!(" on the same seeds ({b} solved by the base only, {k} by the candidate only)")
-        });
+        if c.differences.is_empty() {
+            outln!("what differs: nothing in the inputs (the same experiment, run again)")?;
+        } else {
+            outln!("what differs: {}", c.differences.join("; "))?;
+        }
+        let detail = match (c.discordant, c.pairs) {
+            (Some([b, k]), Some(n)) => format!(
+                " on the {n} trials both ran on the same seeds ({b} solved by the base only, {k} by the candidate only)"
+            ),
+            _ => " (unpaired: the batches share no seeds)".to_string(),
+        };
         outln!(
             "{}{detail}: one-sided p = {:.3e} (candidate worse?)",
             c.test,

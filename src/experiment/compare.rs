@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::TrialRecord;
 use super::batch::{BatchError, Experiment, read_batch};
+use super::{InputFile, TrialRecord};
 use crate::stats::{
     RateTable, Z_95, fisher_exact_worse, mcnemar_exact_worse, rate, wilson_interval,
 };
@@ -76,6 +76,14 @@ pub struct Comparison {
     /// For McNemar: trials only the base / only the candidate solved.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub discordant: Option<[u64; 2]>,
+    /// For McNemar: the pairs tested, the trials both batches ran on the same seeds (the
+    /// smaller batch's every trial).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pairs: Option<u64>,
+    /// What differs between the two experiments, in words (controller, displacement scale,
+    /// model, arena, robot, master seed, trials, program version); empty when only the results
+    /// could.
+    pub differences: Vec<String>,
     /// One-sided p-value of "the candidate is worse".
     pub p_value: f64,
     /// Significance level of the test.
@@ -174,18 +182,24 @@ fn compare_batches(
     }
     let base = side(base_dir, &be, &br);
     let candidate = side(cand_dir, &ce, &cr);
-    let same_seeds = be.master_seed == ce.master_seed
-        && br.iter().map(|r| r.seeds).eq(cr.iter().map(|r| r.seeds));
-    let (test, discordant, p_value) = if same_seeds {
-        let cand: BTreeMap<u64, &TrialRecord> = cr.iter().map(|r| (r.index, r)).collect();
-        let (mut base_only, mut cand_only) = (0, 0);
-        for b in &br {
-            let Some(c) = cand.get(&b.index) else {
-                continue;
-            };
+    // Paired when every trial of the smaller batch has its twin in the other: the same index
+    // on the same seeds (a 50-trial candidate against a 200-trial base of one master seed).
+    let cand: BTreeMap<u64, &TrialRecord> = cr.iter().map(|r| (r.index, r)).collect();
+    let twins: Vec<(&TrialRecord, &TrialRecord)> = br
+        .iter()
+        .filter_map(|b| cand.get(&b.index).map(|c| (b, *c)))
+        .filter(|(b, c)| b.seeds == c.seeds)
+        .collect();
+    let paired = be.master_seed == ce.master_seed
+        && !twins.is_empty()
+        && twins.len() == br.len().min(cr.len());
+    let (test, discordant, pairs, p_value) = if paired {
+        let (mut base_only, mut cand_only, mut pairs) = (0, 0, 0);
+        for (b, c) in &twins {
             if b.outcome.is_error() || c.outcome.is_error() {
                 continue;
             }
+            pairs += 1;
             match (b.outcome == Outcome::Success, c.outcome == Outcome::Success) {
                 (true, false) => base_only += 1,
                 (false, true) => cand_only += 1,
@@ -195,6 +209,7 @@ fn compare_batches(
         (
             "mcnemar_exact",
             Some([base_only, cand_only]),
+            Some(pairs),
             mcnemar_exact_worse(base_only, cand_only),
         )
     } else {
@@ -204,15 +219,90 @@ fn compare_batches(
             cand_successes: candidate.successes,
             cand_n: candidate.n,
         });
-        ("fisher_exact", None, p)
+        ("fisher_exact", None, None, p)
     };
     Ok(Comparison {
         base,
         candidate,
         test,
         discordant,
+        pairs,
+        differences: differences(&be, &ce),
         p_value,
         alpha,
         regression: p_value < alpha,
     })
+}
+
+/// What differs between two experiments' records, in words, in the order a reader checks
+/// them: what ran, on what, how often.
+pub fn differences(base: &Experiment, cand: &Experiment) -> Vec<String> {
+    let (b, c) = (&base.inputs, &cand.inputs);
+    let mut out = Vec::new();
+    fn differ(out: &mut Vec<String>, what: &str, x: String, y: String) {
+        if x != y {
+            out.push(format!("{what} {x} vs {y}"));
+        }
+    }
+    differ(
+        &mut out,
+        "controller",
+        b.controller.clone(),
+        c.controller.clone(),
+    );
+    differ(
+        &mut out,
+        "displacement scale",
+        b.displacement_scale.clone(),
+        c.displacement_scale.clone(),
+    );
+    let file = |f: &Option<InputFile>| {
+        f.as_ref().map_or("none".to_string(), |f| {
+            format!("{} ({:.8})", f.path, f.sha256)
+        })
+    };
+    differ(&mut out, "model", file(&b.model), file(&c.model));
+    differ(
+        &mut out,
+        "arena",
+        file(&Some(b.arena.clone())),
+        file(&Some(c.arena.clone())),
+    );
+    differ(
+        &mut out,
+        "robot URDF",
+        file(&b.robot_urdf),
+        file(&c.robot_urdf),
+    );
+    differ(
+        &mut out,
+        "robot TOML",
+        file(&b.robot_toml),
+        file(&c.robot_toml),
+    );
+    if let Some(body) = b.body_difference(c).filter(|d| !d.contains("robot files")) {
+        out.push(body);
+    }
+    if b.external != c.external {
+        out.push("the external programs differ".into());
+    }
+    differ(
+        &mut out,
+        "master seed",
+        base.master_seed.to_string(),
+        cand.master_seed.to_string(),
+    );
+    differ(
+        &mut out,
+        "trials",
+        base.trials.to_string(),
+        cand.trials.to_string(),
+    );
+    differ(
+        &mut out,
+        "program version",
+        base.version.clone(),
+        cand.version.clone(),
+    );
+    out
 }

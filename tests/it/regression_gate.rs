@@ -125,3 +125,47 @@ fn the_committed_baseline_is_what_this_build_writes() {
         assert_eq!(&now, line, "trial {i}: {regenerate}");
     }
 }
+
+/// A candidate of the baseline's master seed with fewer trials pairs with it trial by trial
+/// (McNemar on the 20 trials both ran), and the gate names what differs: the scale and the
+/// trial count.
+#[test]
+fn a_smaller_candidate_on_the_same_seeds_is_paired_and_what_differs_is_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cand = tmp.path().join("cand");
+    let bin = env!("CARGO_BIN_EXE_cpt-arena");
+    let o = std::process::Command::new(bin)
+        .args([
+            "batch",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "gp",
+        ])
+        .args(["--trials", "20", "--seed", "1", "--scale", "2.77", "--out"])
+        .arg(&cand)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = std::process::Command::new(bin)
+        .args(["compare", "tests/baselines/robot-open-gp", "--json"])
+        .arg(&cand)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(c["test"], "mcnemar_exact", "{c}");
+    assert_eq!(c["pairs"], 20, "{c}");
+    let differences: Vec<&str> = c["differences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        differences,
+        ["displacement scale 27.7 vs 2.77", "trials 200 vs 20"],
+        "{c}"
+    );
+}
