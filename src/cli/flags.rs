@@ -437,6 +437,12 @@ pub struct RehearseArgs {
     #[arg(long, default_value_t = true, num_args = 0..=1, default_missing_value = "true",
           action = clap::ArgAction::Set, value_name = "BOOL", conflicts_with = "training_draws")]
     pub controls: bool,
+    /// Your real trials to hold the simulated rates against (TOML: `name`, then per controller
+    /// `[[controller]]` with `name`, `successes`, `trials`, optional `times_to_source_s`; see
+    /// docs/FORMATS.md). Without it: the paper's real robot in the paper's arena, nothing
+    /// elsewhere.
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
 }
 
 /// Flags of `cpt-arena drive`.

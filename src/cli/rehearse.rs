@@ -3,6 +3,7 @@
 //! 40 %, 20 trials each), with intervals, the test between GP and P-Moth, and a figure.
 use std::process::ExitCode;
 
+use cpt_arena::experiment::reference::Reference;
 use cpt_arena::experiment::rehearse::{
     CONTROLS, NO_ODOUR_CONTROL, RehearsalError, RehearsalPlan, RehearsalSpec, RehearsedResult,
     Role, UPWIND_CONTROL,
@@ -39,35 +40,51 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         out: args.out.clone(),
         external,
         controls: args.controls && args.training_draws.is_none(),
+        reference: args.reference.clone(),
     };
     if let Some(k) = args.training_draws {
         return run_draws(spec, k, args.mirror, stop);
     }
     let plan = RehearsalPlan::new(spec)?.with_interrupt(stop.clone());
     warn(plan.warning());
+    warn(plan.scale_note());
     let rehearsal = match plan.run(&mut BatchBar::default(), &stop) {
         Ok(rehearsal) => rehearsal,
         // "interrupted after ... trials of the gp batch in DIR; ..."
         Err(e) => return stopped_or_failed(e, RehearsalError::batch_error),
     };
     outln!(
-        "Rehearsal of the paper's robot experiment: {} ({}), {} trials per controller, master seed {}, scale {}",
+        "Rehearsal: {} ({}), {} trials per controller, master seed {}, scale {}",
         rehearsal.arena_name,
         args.arena.display(),
         b.trials,
         b.seed,
         rehearsal.displacement_scale
     )?;
+    let papers = rehearsal.reference.as_ref() == Some(&Reference::paper());
+    match (&rehearsal.reference, &args.reference) {
+        (Some(r), Some(file)) => outln!("Reference: {} ({}).", r.name, file.display())?,
+        (Some(_), None) => outln!(
+            "Reference: the paper's real robot [paper 6.2, figure 15a], the default in the paper's arena; give your own real trials with --reference FILE."
+        )?,
+        (None, _) => outln!(
+            "Reference: none (this is not the paper's arena, and no --reference FILE of your real trials was given; docs/FORMATS.md, \"Reference\")."
+        )?,
+    }
     outln!()?;
     outln!(
-        "controller   simulated          95 % CI        paper (real robot)      paper in CI  sinuosity    time to source"
+        "controller   simulated          95 % CI        reference (real)        in CI  sinuosity    time to source"
     )?;
     for r in &rehearsal.results {
         if r.role == Role::Control && r.controller == CONTROLS[0] {
             outln!("controls (no plume tracing; the same seeds):")?;
         }
         let s = &r.summary;
-        let paper = r.paper.map_or(not_run(r).to_string(), |p| {
+        let real = rehearsal
+            .reference
+            .as_ref()
+            .and_then(|x| x.entry(r.controller));
+        let paper = r.reference.map_or(not_run(r).to_string(), |p| {
             format!(
                 "{}/{} = {:.0} % ({:.0}-{:.0} %)",
                 p.successes,
@@ -77,13 +94,13 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 100.0 * p.rate_ci95[1]
             )
         });
-        let inside = match r.paper_inside() {
+        let inside = match r.reference_inside() {
             Some(true) => "yes",
             Some(false) => "NO",
             None => "-",
         };
         outln!(
-            "{:<11}  {:>3}/{:<3} = {:>5.1} %  {:>5.1}-{:<5.1} %   {:<22}  {:<11}  {:<11}  {}",
+            "{:<11}  {:>3}/{:<3} = {:>5.1} %  {:>5.1}-{:<5.1} %   {:<22}  {:<5}  {:<11}  {}{}",
             r.controller,
             s.successes,
             s.n,
@@ -95,18 +112,23 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             sinuosity(s),
             s.time_to_source_s
                 .as_ref()
-                .map_or("-".into(), |q| format!("median {:.1} s", q.median))
+                .map_or("-".into(), |q| format!("median {:.1} s", q.median)),
+            real.and_then(|e| e.median_time_s())
+                .map_or(String::new(), |t| format!(" (real {t:.1} s)"))
         )?;
     }
     outln!("{}", super::batch::SINUOSITY)?;
     let mut warned = false;
     for r in &rehearsal.results {
-        if let (Some(false), Some(p)) = (r.paper_inside(), r.paper) {
+        if let (Some(false), Some(p), Some(reference)) =
+            (r.reference_inside(), r.reference, &rehearsal.reference)
+        {
             warned = true;
             let s = &r.summary;
             warn(Some(&format!(
-                "warning: the paper's real-robot {} rate, {:.0} %, lies outside the simulated 95 % interval ({:.1}-{:.1} %): here the rehearsal does not predict the real robot",
+                "warning: the real {} rate of {}, {:.0} %, lies outside the simulated 95 % interval ({:.1}-{:.1} %): here the rehearsal does not predict the real robot",
                 r.controller,
+                reference.name,
                 100.0 * p.rate,
                 100.0 * s.rate_ci95[0],
                 100.0 * s.rate_ci95[1]
@@ -127,9 +149,11 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         c.discordant.map_or(0, |d| d[0]),
         c.discordant.map_or(0, |d| d[1])
     )?;
-    outln!(
-        "The paper (real robot): GP 12/20 against P-Moth 8/20, Fisher's exact test, not significant at 20 trials."
-    )?;
+    if papers {
+        outln!(
+            "The paper (real robot): GP 12/20 against P-Moth 8/20, Fisher's exact test, not significant at 20 trials."
+        )?;
+    }
     outln!("Figure: {}", rehearsal.figure.display())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -691,7 +691,7 @@ pub fn run_rehearsal_draws(
                 .map(|x| (x.summary.successes, x.summary.n))
                 .collect();
             let spread = Spread::of(&per);
-            let paper_rate = r0.paper.map(|p| p.rate);
+            let paper_rate = r0.reference.map(|p| p.rate);
             RehearsedDraws {
                 controller: r0.controller.to_string(),
                 paper_rate,

@@ -35,6 +35,7 @@ pub mod plume_fit;
 pub mod plume_map;
 pub mod rebuild;
 mod record;
+pub mod reference;
 pub mod rehearse;
 pub mod replay;
 pub mod run;

@@ -7,6 +7,9 @@
 //! releasing nothing (`[plume] amount_ppm_m3 = 0`, written to `OUT/gp-no-odour/arena.toml`).
 //! What the GP reaches without odour is not plume tracing, and where the blind drive succeeds
 //! as often as a contender, the start, not the odour, earns the rate.
+//!
+//! The rates are held against a reference ([`super::reference`]): a lab's own real trials
+//! (`--reference FILE`), or by default, only in the paper's arena, the paper's real robot.
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -17,6 +20,7 @@ use super::batch::{
 use super::compare::{CompareError, Comparison, compare};
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
 use super::plume_map::mean_plume_under_paths;
+use super::reference::{Reference, ReferenceError, is_papers_arena};
 use super::{ControllerKind, Setup, SetupError, model_or_default};
 use crate::controller::external::ExternalSpec;
 use crate::report::rehearsal::{RehearsedController, rehearsal_figure};
@@ -41,6 +45,10 @@ pub const CONTROLS: [&str; 2] = [UPWIND_CONTROL, NO_ODOUR_CONTROL];
 
 /// The blind upwind drive's batch directory (and controller) name.
 pub const UPWIND_CONTROL: &str = "upwind";
+
+/// The file of a rehearsal's directory that holds its reference (JSON: the [`Reference`], or
+/// `null` when it had none), for `view`.
+pub const REFERENCE_FILE: &str = "reference.json";
 
 /// The GP-without-odour control's batch directory: the GP controller with the arena's source
 /// amount set to zero (its arena file is written inside).
@@ -70,6 +78,9 @@ pub struct RehearsalSpec {
     pub external: Option<ExternalSpec>,
     /// Run the [`CONTROLS`] beside the contenders (the default on the command line).
     pub controls: bool,
+    /// A file of real trials to hold the rates against ([`Reference::load`]); None: the
+    /// paper's real robot in the paper's arena ([`is_papers_arena`]), no reference elsewhere.
+    pub reference: Option<PathBuf>,
 }
 
 /// Why a rehearsal could not run.
@@ -105,6 +116,9 @@ pub enum RehearsalError {
     /// The figure could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The reference file was refused, or names a controller the rehearsal does not run.
+    #[error(transparent)]
+    Reference(#[from] ReferenceError),
     /// The no-odour control's arena (the given arena with its source amount set to zero) could
     /// not be written.
     #[error("{}: cannot write the no-odour control's arena from {}: {problem}", path.display(), arena.display())]
@@ -134,7 +148,9 @@ pub struct RehearsalPlan {
     jobs: usize,
     /// Every batch: its directory name, its role, its setup.
     setups: Vec<(&'static str, Role, Setup)>,
+    reference: Option<Reference>,
     warning: Option<String>,
+    scale_note: Option<String>,
 }
 
 /// What a batch of a rehearsal is for.
@@ -146,7 +162,7 @@ pub enum Role {
     Control,
 }
 
-/// One controller's result beside the paper's.
+/// One controller's result beside its reference's.
 #[derive(Debug, Clone)]
 pub struct RehearsedResult {
     /// The batch's name and directory: `gp`, `pmoth`, `casting` or `external` for a
@@ -156,20 +172,21 @@ pub struct RehearsedResult {
     pub role: Role,
     /// Its batch's summary.
     pub summary: Summary,
-    /// The paper's real-robot result for it (None when the paper did not run it).
-    pub paper: Option<PaperResult>,
+    /// The reference's real result for it (None without a reference, or when the reference
+    /// did not run it).
+    pub reference: Option<PaperResult>,
 }
 
 impl RehearsedResult {
-    /// Whether the paper's real-robot rate lies inside the simulated rate's 95 % interval (None
-    /// when the paper did not run this controller): the rehearsal agrees with the real robot.
-    pub fn paper_inside(&self) -> Option<bool> {
+    /// Whether the reference's real rate lies inside the simulated rate's 95 % interval (None
+    /// when the reference did not run this controller): the rehearsal agrees with the real robot.
+    pub fn reference_inside(&self) -> Option<bool> {
         let [lo, hi] = self.summary.rate_ci95;
-        self.paper.map(|p| (lo..=hi).contains(&p.rate))
+        self.reference.map(|p| (lo..=hi).contains(&p.rate))
     }
 }
 
-/// A success count of the paper with its rate and 95 % Wilson interval.
+/// A reference's success count with its rate and 95 % Wilson interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperResult {
     /// Successes.
@@ -187,6 +204,8 @@ pub struct PaperResult {
 pub struct Rehearsal {
     /// The arena's name.
     pub arena_name: String,
+    /// What the rates are held against (None: no reference; see [`RehearsalSpec::reference`]).
+    pub reference: Option<Reference>,
     /// The displacement scale every controller ran with, as recorded in the inputs.
     pub displacement_scale: String,
     /// One result per controller of [`REHEARSED`], in that order, then the external program's.
@@ -245,13 +264,69 @@ impl RehearsalPlan {
         // The no-odour control's setup is built by `run`, once its arena file may be written.
         let batches = setups.len() + usize::from(spec.controls);
         let rows = spec.trials.saturating_mul(batches as u64);
+        let reference = match &spec.reference {
+            Some(path) => {
+                let reference = Reference::load(path)?;
+                let names: Vec<&str> = setups
+                    .iter()
+                    .map(|s| s.0)
+                    .chain(spec.controls.then_some(NO_ODOUR_CONTROL))
+                    .collect();
+                if let Some(c) = reference
+                    .controllers
+                    .iter()
+                    .find(|c| !names.contains(&c.name.as_str()))
+                {
+                    return Err(ReferenceError::Field {
+                        path: path.clone(),
+                        controller: c.name.clone(),
+                        problem: format!(
+                            "this rehearsal runs no such batch (it runs {})",
+                            names.join(", ")
+                        ),
+                    }
+                    .into());
+                }
+                Some(reference)
+            }
+            None => is_papers_arena(&setups[0].2.arena).then(Reference::paper),
+        };
         let warning = check_work(&setups[0].2.arena, rows, jobs, &format!("{rows} trials"))?;
+        let scale_note = match (spec.scale, setups[0].2.robot()) {
+            (None, Some(robot)) => {
+                let given = robot.params.displacement_scale;
+                let derived = crate::trial::derived_displacement_scale(
+                    robot,
+                    setups[0].2.arena.steps.control_s,
+                );
+                ((given - derived).abs() > 0.01 * derived).then(|| {
+                    format!(
+                        "note: the robot file's displacement scale, {given}, is not the one derived from its top speed and the moth's, {derived:.1} (docs/MODELS.md section 9): the rehearsal uses {given}; `--scale {derived:.1}` runs the derived one, and `cpt-arena sweep --scale ...` compares scales ({})",
+                        robot.params_path.display()
+                    )
+                })
+            }
+            _ => None,
+        };
         Ok(RehearsalPlan {
             spec,
             jobs,
             setups,
+            reference,
             warning,
+            scale_note,
         })
+    }
+
+    /// What the rates will be held against (None: nothing; see [`RehearsalSpec::reference`]).
+    pub fn reference(&self) -> Option<&Reference> {
+        self.reference.as_ref()
+    }
+
+    /// A line to show when the robot file's displacement scale is not the derived one (and no
+    /// `--scale` was given): the rehearsal runs the file's, which may be a mistake.
+    pub fn scale_note(&self) -> Option<&str> {
+        self.scale_note.as_deref()
     }
 
     /// A line to show before running when the work will take long (with its estimate).
@@ -313,7 +388,6 @@ impl RehearsalPlan {
         };
         let mut results = Vec::new();
         for &(controller, role, ref setup) in self.setups.iter().chain(&no_odour) {
-            let kind = setup.controller.kind();
             let dir = self.batch_dir(controller);
             let experiment = Experiment::new(
                 setup.inputs.clone(),
@@ -328,15 +402,21 @@ impl RehearsalPlan {
                     source: Box::new(source),
                 },
             )?;
-            let paper = match role {
-                Role::Contender => kind.and_then(paper_result),
-                Role::Control => None,
-            };
+            let reference = self
+                .reference
+                .as_ref()
+                .and_then(|r| r.entry(controller))
+                .map(|e| PaperResult {
+                    successes: e.successes,
+                    trials: e.trials,
+                    rate: e.rate(),
+                    rate_ci95: e.rate_ci95(),
+                });
             results.push(RehearsedResult {
                 controller,
                 role,
                 summary,
-                paper,
+                reference,
             });
         }
         let gp_vs_pmoth = compare(
@@ -358,8 +438,15 @@ impl RehearsalPlan {
         };
         let figure = spec.out.join("rehearsal.svg");
         self.write_figure(&results, &figure)?;
+        // What `view` marks beside each batch: the reference as the rehearsal used it.
+        let json = serde_json::to_string_pretty(&self.reference).expect("a reference serialises");
+        write_result(
+            &spec.out.join(REFERENCE_FILE),
+            format!("{json}\n").as_bytes(),
+        )?;
         Ok(Rehearsal {
             arena_name: self.setups[0].2.arena.name.clone(),
+            reference: self.reference.clone(),
             displacement_scale: self.setups[0].2.inputs.displacement_scale.clone(),
             results,
             gp_vs_pmoth,
@@ -389,7 +476,7 @@ impl RehearsalPlan {
                 control: r.role == Role::Control,
                 rate: r.summary.rate,
                 rate_ci95: r.summary.rate_ci95,
-                paper_rate: r.paper.map(|p| p.rate),
+                paper_rate: r.reference.map(|p| p.rate),
                 trial: run.as_ref().map(|run| &run.result),
             })
             .collect();

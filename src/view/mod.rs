@@ -488,12 +488,22 @@ struct BatchEntry {
 /// environment A, start (0.50, 0) in a tunnel; none elsewhere (a sweep).
 fn paper_figure(dir: &Path, rel: &str, controller: &str) -> Option<(String, f64)> {
     if dir.join("rehearsal.svg").is_file() {
-        let kind: crate::experiment::ControllerKind = controller.parse().ok()?;
-        let p = crate::experiment::rehearse::paper_result(kind)?;
-        return Some((
-            format!("paper (robot) {}/{}", p.successes, p.trials),
-            p.rate,
-        ));
+        use crate::experiment::reference::Reference;
+        // The reference the rehearsal was held against; a rehearsal directory written before
+        // it recorded one was held against the paper's robot.
+        let reference: Option<Reference> =
+            match std::fs::read_to_string(dir.join(crate::experiment::rehearse::REFERENCE_FILE)) {
+                Ok(text) => serde_json::from_str(&text).ok()?,
+                Err(_) => Some(Reference::paper()),
+            };
+        let reference = reference?;
+        let e = reference.entry(rel)?;
+        let label = if reference == Reference::paper() {
+            format!("paper (robot) {}/{}", e.successes, e.trials)
+        } else {
+            format!("{} {}/{}", reference.name, e.successes, e.trials)
+        };
+        return Some((label, e.rate()));
     }
     if dir.join("tunnel.svg").is_file() && Path::new(rel).starts_with("open/start0") {
         let (_, k, n) = crate::experiment::tunnel::PAPER_TUNNEL

@@ -80,6 +80,25 @@ fn a_rehearsal_or_tunnel_page_marks_the_papers_figure_and_a_sweep_none() {
     let gp = super::paper_figure(&reh, "gp", "gp").unwrap();
     assert!((gp.1 - 0.6).abs() < 1e-12, "{gp:?}");
     assert!(super::paper_figure(&reh, "casting", "casting").is_none());
+    // The GP without odour is a control, not the paper's GP.
+    assert!(super::paper_figure(&reh, "gp-no-odour", "gp").is_none());
+    // A rehearsal held against no reference marks nothing; one held against a lab's, the lab's.
+    let file = reh.join(crate::experiment::rehearse::REFERENCE_FILE);
+    std::fs::write(&file, "null\n").unwrap();
+    assert!(super::paper_figure(&reh, "gp", "gp").is_none());
+    let lab = crate::experiment::reference::Reference {
+        name: "our lab".into(),
+        controllers: vec![crate::experiment::reference::ReferenceEntry {
+            name: "pmoth".into(),
+            successes: 3,
+            trials: 10,
+            times_to_source_s: vec![],
+        }],
+    };
+    std::fs::write(&file, serde_json::to_string(&Some(lab)).unwrap()).unwrap();
+    let p = super::paper_figure(&reh, "pmoth", "pmoth").unwrap();
+    assert_eq!(p, ("our lab 3/10".to_string(), 0.3));
+    std::fs::remove_file(&file).unwrap();
     let t = super::paper_figure(&tun, "open/start0/pmoth", "pmoth").unwrap();
     assert!((t.1 - 0.78).abs() < 1e-12, "{t:?}");
     assert!(super::paper_figure(&tun, "open/start1/pmoth", "pmoth").is_none());

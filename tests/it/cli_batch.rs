@@ -469,7 +469,8 @@ fn rehearse_says_whether_the_paper_lies_inside_each_interval_and_warns_when_not(
     let o = run(&["rehearse", "--trials", "3", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert!(text.contains("paper in CI"), "{text}");
+    assert!(text.contains("reference (real)"), "{text}");
+    assert!(text.contains("Reference: the paper's real robot"), "{text}");
     let err = stderr(&o);
     for name in ["gp", "pmoth"] {
         let row = text
@@ -478,11 +479,15 @@ fn rehearse_says_whether_the_paper_lies_inside_each_interval_and_warns_when_not(
             .unwrap_or_else(|| panic!("no {name} row in {text}"));
         let outside = row.contains(" NO ");
         assert!(outside || row.contains(" yes "), "{row}");
-        let warned = err.contains(&format!("real-robot {name} rate"));
+        let warned = err.contains(&format!("real {name} rate of the paper's real robot"));
         assert_eq!(outside, warned, "{row}\n{err}");
     }
     // A note comes with the warnings only.
-    assert_eq!(err.contains("noise_v"), err.contains("real-robot"), "{err}");
+    assert_eq!(
+        err.contains("noise_v"),
+        err.contains("real robot,"),
+        "{err}"
+    );
     let casting = text.lines().find(|l| l.starts_with("casting")).unwrap();
     assert!(casting.contains("not run on the robot"), "{casting}");
 }
@@ -516,12 +521,140 @@ fn a_warning_of_rehearse_comes_with_a_note_on_what_to_measure() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
-    assert!(err.contains("real-robot gp rate, 60 %"), "{err}");
+    assert!(
+        err.contains("real gp rate of the paper's real robot, 60 %"),
+        "{err}"
+    );
     let notes: Vec<&str> = err.lines().filter(|l| l.starts_with("note:")).collect();
     assert_eq!(notes.len(), 1, "{err}");
     assert!(
         notes[0].contains("noise_v") && notes[0].contains("What the simulator does not reproduce"),
         "{}",
         notes[0]
+    );
+}
+
+/// Outside the paper's arena a rehearsal has no reference unless one is given, and says so;
+/// with a lab's file its rows are held against the lab's trials (and a file naming a batch the
+/// rehearsal does not run is refused before any trial).
+#[test]
+fn rehearse_holds_the_rates_against_your_own_reference_and_the_paper_only_in_its_arena() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "rehearse",
+        "--arena",
+        "arenas/robot-obstacle.toml",
+        "--trials",
+        "2",
+        "--controls=false",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("Reference: none"), "{text}");
+    assert!(!text.contains("12/20"), "{text}");
+    assert!(!stderr(&o).contains("warning: the real"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("reference.json")).unwrap(),
+        "null\n"
+    );
+
+    let reference = tmp.path().join("ours.toml");
+    std::fs::write(
+        &reference,
+        "name = \"our lab\"\n[[controller]]\nname = \"pmoth\"\nsuccesses = 1\ntrials = 10\ntimes_to_source_s = [61.5]\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("r2");
+    let o = run(&[
+        "rehearse",
+        "--arena",
+        "arenas/robot-obstacle.toml",
+        "--trials",
+        "2",
+        "--controls=false",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("Reference: our lab"), "{text}");
+    let row = text.lines().find(|l| l.starts_with("pmoth")).unwrap();
+    assert!(
+        row.contains("1/10 = 10 %") && row.contains("(real 61.5 s)"),
+        "{row}"
+    );
+
+    std::fs::write(
+        &reference,
+        "name = \"our lab\"\n[[controller]]\nname = \"pmoht\"\nsuccesses = 1\ntrials = 10\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("r3");
+    let o = run(&[
+        "rehearse",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("ours.toml") && err.contains("pmoht"), "{err}");
+    assert!(!out.exists());
+}
+
+/// A robot file whose displacement scale is not the one derived from its speeds is rehearsed
+/// with the file's, and the rehearsal says so, with the derived value and the flag to run it.
+#[test]
+fn rehearse_notes_a_robot_scale_that_is_not_the_derived_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(
+        root.join("robots/mecanum.urdf"),
+        tmp.path().join("mecanum.urdf"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(root.join("robots/mecanum.toml")).unwrap();
+    let robot = tmp.path().join("mecanum.toml");
+    std::fs::write(
+        &robot,
+        text.replace("displacement_scale = 27.7", "displacement_scale = 20.0"),
+    )
+    .unwrap();
+    let out = tmp.path().join("r");
+    let args = |robot: &std::path::Path| {
+        vec![
+            "rehearse".to_string(),
+            "--robot".into(),
+            robot.display().to_string(),
+            "--trials".into(),
+            "1".into(),
+            "--controls=false".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let a = args(&robot);
+    let o = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("displacement scale, 20, is not the one derived")
+            && err.contains("--scale 27.7"),
+        "{err}"
+    );
+    // The shipped robot's scale is the derived one: no note.
+    std::fs::remove_dir_all(&out).unwrap();
+    let a = args(&root.join("robots/mecanum.urdf"));
+    let o = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        !stderr(&o).contains("is not the one derived"),
+        "{}",
+        stderr(&o)
     );
 }

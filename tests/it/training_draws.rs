@@ -42,6 +42,7 @@ fn a_rehearsal_over_draws_runs_each_model_on_the_same_seeds() {
             out: out.clone(),
             external: None,
             controls: false,
+            reference: None,
         };
         let stop = Arc::new(AtomicBool::new(false));
         let (result, rehearsals) = run_rehearsal_draws(&spec, draws, &out, stop, &mut ()).unwrap();
