@@ -84,16 +84,18 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             .reference
             .as_ref()
             .and_then(|x| x.entry(r.controller));
-        let paper = r.reference.map_or(not_run(r).to_string(), |p| {
-            format!(
-                "{}/{} = {:.0} % ({:.0}-{:.0} %)",
-                p.successes,
-                p.trials,
-                100.0 * p.rate,
-                100.0 * p.rate_ci95[0],
-                100.0 * p.rate_ci95[1]
-            )
-        });
+        let paper =
+            r.reference
+                .map_or(not_run(r, rehearsal.reference.is_some()).to_string(), |p| {
+                    format!(
+                        "{}/{} = {:.0} % ({:.0}-{:.0} %)",
+                        p.successes,
+                        p.trials,
+                        100.0 * p.rate,
+                        100.0 * p.rate_ci95[0],
+                        100.0 * p.rate_ci95[1]
+                    )
+                });
         let inside = match r.reference_inside() {
             Some(true) => "yes",
             Some(false) => "NO",
@@ -158,12 +160,13 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The paper column of a row the paper did not run.
-fn not_run(r: &RehearsedResult) -> &'static str {
+/// The reference column of a row the reference did not run (or of every row without one).
+fn not_run(r: &RehearsedResult, has_reference: bool) -> &'static str {
     match (r.role, r.controller) {
         (Role::Control, UPWIND_CONTROL) => "control: odour ignored",
         (Role::Control, _) => "control: source off",
-        _ => "not run on the robot",
+        _ if has_reference => "not in the reference",
+        _ => "-",
     }
 }
 

@@ -489,7 +489,7 @@ fn rehearse_says_whether_the_paper_lies_inside_each_interval_and_warns_when_not(
         "{err}"
     );
     let casting = text.lines().find(|l| l.starts_with("casting")).unwrap();
-    assert!(casting.contains("not run on the robot"), "{casting}");
+    assert!(casting.contains("not in the reference"), "{casting}");
 }
 
 /// A rehearsal that cannot match the paper (clean air, a robot that barely moves: GP 0/3, whose

@@ -138,3 +138,23 @@ fn a_rehearsal_shows_the_controls_and_what_the_odour_earns() {
     assert!(!text.contains("upwind"), "{text}");
     assert!(!out2.join("gp-no-odour").exists());
 }
+
+/// From robot-offaxis's starts, 0.4 m to either side of the wind axis, the blind drive passes
+/// the source 0.4 m off, outside the 0.25 m success circle, and fails: there a success has to
+/// be earned by finding the plume.
+#[test]
+fn off_the_wind_axis_the_blind_drive_passes_the_source_by() {
+    let setup = upwind(&root().join("arenas/robot-offaxis.toml"));
+    for index in 0..2 {
+        let r = setup.run(7, index, true).unwrap().result;
+        assert_ne!(r.outcome.as_str(), "success");
+        let closest = r
+            .trajectory
+            .iter()
+            .map(|s| s.x_m.hypot(s.y_m))
+            .fold(f64::INFINITY, f64::min);
+        assert!((closest - 0.4).abs() < 0.03, "closest {closest} m");
+        // The two starts are mirror images.
+        assert!((r.start.y_m.abs() - 0.4).abs() < 1e-12);
+    }
+}

@@ -44,7 +44,7 @@ fn digest_of(arena: &str, kind: ControllerKind) -> (String, String) {
 fn every_shipped_robot_arena_and_controller_is_pinned() {
     let path = root().join("tests/fixtures/digests.json");
     let mut got = BTreeMap::new();
-    for arena in ["robot-open", "robot-obstacle"] {
+    for arena in ["robot-open", "robot-obstacle", "robot-offaxis"] {
         for kind in ControllerKind::ALL {
             let (outcome, digest) = digest_of(arena, kind);
             got.insert(
