@@ -378,6 +378,12 @@ pub struct SweepArgs {
     /// A file parameter to sweep too: robot.KEY=V1,V2,... or arena.KEY=V1,V2,...
     #[arg(long, display_order = order::PARAM)]
     pub param: Option<Param>,
+    /// What chooses the best point: `rate` (the highest success rate, ties broken by the
+    /// shorter median time to source), `time` (the shortest median time to source among points
+    /// with a success), or `both` (the shortest time among the points whose rate is not
+    /// significantly below the best's: McNemar on the same seeds, alpha 0.05).
+    #[arg(long, default_value = "rate", display_order = order::PARAM + 1)]
+    pub objective: cpt_arena::experiment::sweep::Objective,
     /// The robot and model, `--trials` (per point), `--seed`, `--jobs`.
     #[command(flatten)]
     pub batch: BatchFlags,

@@ -2,7 +2,7 @@
 //! file parameter), every point on the same seeds; `sweep.csv`, `sweep.svg`, and the best point.
 use std::process::ExitCode;
 
-use cpt_arena::experiment::sweep::{SweepError, SweepPlan, SweepSpec};
+use cpt_arena::experiment::sweep::{BEST_FILE, SweepError, SweepPlan, SweepSpec, mcnemar_between};
 
 use super::batch::{interrupt_flag, interrupted_batch, warn};
 use super::flags::{AgentKind, SweepArgs};
@@ -35,6 +35,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         trials: b.trials,
         master_seed: b.seed,
         jobs: b.jobs,
+        objective: args.objective,
     })?
     .with_interrupt(stop.clone());
     warn(plan.warning());
@@ -50,42 +51,69 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Err(e.into()),
     };
 
-    outln!("point  {:<40} successes   rate    95 % CI", "setting")?;
+    outln!(
+        "point  {:<40} successes   rate    95 % CI        time to source   vs previous (McNemar)",
+        "setting"
+    )?;
     for (k, p) in sweep.points.iter().enumerate() {
         let s = &p.summary;
+        let paired = k.checked_sub(1).map_or(String::new(), |j| {
+            let (a, b, p_value) = mcnemar_between(&sweep.points[j], p);
+            format!("{a} vs {b}, p = {p_value:.3}")
+        });
         outln!(
-            "{k:>5}  {:<40} {:>4}/{:<4}  {:>5.1} %  {:.1}-{:.1} %",
+            "{k:>5}  {:<40} {:>4}/{:<4}  {:>5.1} %  {:>5.1}-{:<5.1} %  {:<15}  {}",
             sweep.label(p),
             s.successes,
             s.n,
             100.0 * s.rate,
             100.0 * s.rate_ci95[0],
-            100.0 * s.rate_ci95[1]
+            100.0 * s.rate_ci95[1],
+            s.time_to_source_s
+                .as_ref()
+                .map_or("-".into(), |q| format!("median {:.1} s", q.median)),
+            paired
         )?;
     }
-    let Some(rank) = sweep.ranking() else {
+    outln!(
+        "(vs previous: trials only the previous point solved vs only this one, on the same seeds; two-sided exact p)"
+    )?;
+    let Some(choice) = sweep.choose(args.objective) else {
         return Ok(ExitCode::SUCCESS);
     };
-    let best = &sweep.points[rank.best];
-    match rank.next.map(|k| &sweep.points[k]) {
-        Some(next) => outln!(
-            "best: {} at {:.1} %, {:.1} points above the next best ({}, {:.1} %){}",
-            sweep.label(best),
-            100.0 * best.summary.rate,
-            100.0 * rank.margin,
+    let best = &sweep.points[choice.best];
+    outln!(
+        "best by {}: {} at {:.1} % ({:.1}-{:.1} %){}: {}",
+        choice.objective.as_str(),
+        sweep.label(best),
+        100.0 * best.summary.rate,
+        100.0 * best.summary.rate_ci95[0],
+        100.0 * best.summary.rate_ci95[1],
+        best.summary
+            .time_to_source_s
+            .as_ref()
+            .map_or(String::new(), |q| format!(
+                ", median time to source {:.1} s",
+                q.median
+            )),
+        choice.why
+    )?;
+    if let Some(rank) = sweep.ranking()
+        && let Some(next) = rank.next.map(|k| &sweep.points[k])
+        && rank.intervals_overlap
+    {
+        outln!(
+            "the best rate's interval overlaps the next best's ({}, {:.1} %): run more trials to separate them",
             sweep.label(next),
-            100.0 * next.summary.rate,
-            if rank.intervals_overlap {
-                "; their intervals overlap, so run more trials to separate them"
-            } else {
-                ""
-            }
-        )?,
-        None => outln!(
-            "only one point: {} at {:.1} %",
-            sweep.label(best),
-            100.0 * best.summary.rate
-        )?,
+            100.0 * next.summary.rate
+        )?;
     }
+    outln!("apply: {}", plan.apply_line(&sweep, best))?;
+    outln!(
+        "Written: {}, {}, {}",
+        args.out.join("sweep.csv").display(),
+        args.out.join("sweep.svg").display(),
+        args.out.join(BEST_FILE).display()
+    )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -10,7 +10,8 @@ use super::batch::{
 };
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
 use super::{BodySpec, ControllerSpec, Setup, SetupError};
-use crate::report::svg::{RateSeries, rate_chart_svg};
+use crate::report::svg::{ChartMark, RateSeries, rate_chart_svg, side_by_side, value_chart_svg};
+use crate::stats::mcnemar_exact_worse;
 use crate::trial::PointAgent;
 use crate::util::{CsvText, OutputDirError, WriteError, write_result};
 
@@ -54,6 +55,74 @@ pub struct SweepPoint {
     pub dir: PathBuf,
     /// The point's batch summary.
     pub summary: Summary,
+    /// Each trial's success, by trial index (None for a trial that ended in an error): what
+    /// McNemar's test pairs between two points on the same seeds.
+    pub successes_by_trial: Vec<Option<bool>>,
+}
+
+/// What a sweep chooses its point by (`sweep --objective`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// The highest success rate; among equal rates, the shorter median time to source.
+    #[default]
+    Rate,
+    /// The shortest median time to source among the points with a success; among equal times,
+    /// the higher rate.
+    Time,
+    /// The shortest median time to source among the points whose rate is not significantly
+    /// below the best rate's (McNemar's exact one-sided test on the same seeds, at 0.05).
+    Both,
+}
+
+impl Objective {
+    /// The name on the command line and in `best.json`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Objective::Rate => "rate",
+            Objective::Time => "time",
+            Objective::Both => "both",
+        }
+    }
+}
+
+impl std::str::FromStr for Objective {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Objective, String> {
+        [Objective::Rate, Objective::Time, Objective::Both]
+            .into_iter()
+            .find(|o| o.as_str() == s)
+            .ok_or_else(|| format!("unknown objective `{s}` (choose rate, time or both)"))
+    }
+}
+
+/// The significance level of the `both` objective's test against the best rate.
+pub const BOTH_ALPHA: f64 = 0.05;
+
+/// McNemar's exact test between two points on the same seeds: (trials only `a` solved, trials
+/// only `b` solved, the two-sided p-value). Trials that ended in an error on either side are
+/// left out.
+pub fn mcnemar_between(a: &SweepPoint, b: &SweepPoint) -> (u64, u64, f64) {
+    let (mut only_a, mut only_b) = (0, 0);
+    for (x, y) in a.successes_by_trial.iter().zip(&b.successes_by_trial) {
+        match (x, y) {
+            (Some(true), Some(false)) => only_a += 1,
+            (Some(false), Some(true)) => only_b += 1,
+            _ => {}
+        }
+    }
+    let one_sided = mcnemar_exact_worse(only_a, only_b).min(mcnemar_exact_worse(only_b, only_a));
+    (only_a, only_b, (2.0 * one_sided).min(1.0))
+}
+
+/// The point a sweep chose, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// Index in [`Sweep::points`].
+    pub best: usize,
+    /// What it was chosen by.
+    pub objective: Objective,
+    /// The rule that chose it, in words.
+    pub why: String,
 }
 
 /// Why a sweep could not run.
@@ -181,6 +250,8 @@ pub struct SweepSpec {
     pub master_seed: u64,
     /// Worker threads (None: all cores).
     pub jobs: Option<usize>,
+    /// What the best point is chosen by.
+    pub objective: Objective,
 }
 
 /// A sweep whose flags are checked and whose cost is estimated, ready to run.
@@ -192,6 +263,9 @@ pub struct SweepPlan {
     warning: Option<String>,
     interrupt: Option<std::sync::Arc<AtomicBool>>,
 }
+
+/// The file a sweep writes its chosen point to.
+pub const BEST_FILE: &str = "best.json";
 
 /// A finished sweep: its points in order (scales outer, parameter values inner).
 #[derive(Debug, Clone)]
@@ -309,11 +383,20 @@ impl SweepPlan {
                 Shard::WHOLE,
             );
             let summary = run_batch(&setup, &experiment, &point_dir, &options, progress, stop)?;
+            let (_, mut rows) = super::batch::read_batch(&point_dir)?;
+            rows.sort_by_key(|r| r.index);
+            let successes_by_trial = rows
+                .iter()
+                .map(|r| {
+                    (!r.outcome.is_error()).then_some(r.outcome == crate::trial::Outcome::Success)
+                })
+                .collect();
             points.push(SweepPoint {
                 scale: setup.displacement_scale,
                 value,
                 dir: point_dir,
                 summary,
+                successes_by_trial,
             });
         }
         let sweep = Sweep {
@@ -322,7 +405,107 @@ impl SweepPlan {
         };
         write_result(&dir.join("sweep.csv"), &sweep.csv())?;
         write_result(&dir.join("sweep.svg"), self.chart(&sweep).as_bytes())?;
+        if let Some(choice) = sweep.choose(spec.objective) {
+            let json = self.best_json(&sweep, &choice);
+            write_result(&dir.join(BEST_FILE), format!("{json}\n").as_bytes())?;
+        }
         Ok(sweep)
+    }
+
+    /// The one line that applies a sweep's point: the robot file's key for a scale or a
+    /// `robot.` parameter, the arena file's for an `arena.` parameter.
+    pub fn apply_line(&self, sweep: &Sweep, point: &SweepPoint) -> String {
+        let spec = &self.spec;
+        let robot_toml = match &spec.agent {
+            None => crate::robot::Robot::load(&spec.robot)
+                .map(|r| r.params_path.display().to_string())
+                .unwrap_or_else(|_| spec.robot.display().to_string()),
+            Some(_) => String::new(),
+        };
+        let mut parts = Vec::new();
+        if !spec.scales.is_empty() {
+            parts.push(if spec.agent.is_some() {
+                format!("pass `--scale {}`", point.scale)
+            } else {
+                format!(
+                    "set `displacement_scale = {}` in {robot_toml} (or pass `--scale {}`)",
+                    point.scale, point.scale
+                )
+            });
+        }
+        if let (Some(key), Some(value)) = (&sweep.key, &point.value) {
+            let (file, dotted) = match key.strip_prefix("robot.") {
+                Some(k) => (robot_toml.clone(), k),
+                None => (
+                    spec.arena.display().to_string(),
+                    key.strip_prefix("arena.").unwrap_or(key),
+                ),
+            };
+            let place = match dotted.rsplit_once('.') {
+                Some((table, leaf)) => format!("`{leaf} = {value}` in `[{table}]` of {file}"),
+                None => format!("`{dotted} = {value}` in {file}"),
+            };
+            parts.push(format!("set {place}"));
+        }
+        if parts.is_empty() {
+            "nothing to change: the sweep ran the files as they are".into()
+        } else {
+            parts.join("; and ")
+        }
+    }
+
+    /// `best.json`: the chosen point, its setting, rate, interval, median time to source, why
+    /// it was chosen, and the line that applies it.
+    fn best_json(&self, sweep: &Sweep, choice: &Choice) -> String {
+        let p = &sweep.points[choice.best];
+        let s = &p.summary;
+        let value = serde_json::json!({
+            "format": "cpt-arena-sweep-best",
+            "version": 1,
+            "objective": choice.objective.as_str(),
+            "why": choice.why,
+            "point": choice.best,
+            "setting": sweep.label(p),
+            "scale": p.scale,
+            "param": sweep.key,
+            "value": p.value,
+            "n": s.n,
+            "successes": s.successes,
+            "rate": s.rate,
+            "rate_ci95": s.rate_ci95,
+            "time_to_source_median_s": s.time_to_source_s.as_ref().map(|q| q.median),
+            "dir": p.dir.display().to_string(),
+            "apply": self.apply_line(sweep, p),
+        });
+        serde_json::to_string_pretty(&value).expect("a JSON value serialises")
+    }
+
+    /// The scales worth marking on the chart: the robot file's and the one derived from its
+    /// speeds (docs/MODELS.md section 9), when the body is a robot.
+    fn marks(&self) -> Vec<ChartMark> {
+        let spec = &self.spec;
+        if spec.agent.is_some() || spec.scales.is_empty() {
+            return Vec::new();
+        }
+        let (Ok(robot), Ok(arena)) = (
+            crate::robot::Robot::load(&spec.robot),
+            crate::arena::Arena::load(&spec.arena),
+        ) else {
+            return Vec::new();
+        };
+        let derived = crate::trial::derived_displacement_scale(&robot, arena.steps.control_s);
+        let file = robot.params.displacement_scale;
+        let mut marks = vec![ChartMark {
+            x: derived,
+            label: format!("derived {derived:.1}"),
+        }];
+        if (file - derived).abs() > 0.01 * derived {
+            marks.push(ChartMark {
+                x: file,
+                label: format!("robot file {file}"),
+            });
+        }
+        marks
     }
 
     /// Every point's setup, value and directory, loaded before any trial runs.
@@ -342,6 +525,8 @@ impl SweepPlan {
             for value in &values {
                 let k = setups.len();
                 let point_dir = dir.join("points").join(format!("p{k:03}"));
+                // The file a swept value is written into a copy of, and that copy.
+                let mut swept: Option<(PathBuf, PathBuf)> = None;
                 let (arena, robot) = match (&spec.param, value) {
                     (Some(p), Some(v)) => {
                         if let Some(key) = p.key.strip_prefix("robot.") {
@@ -358,11 +543,13 @@ impl SweepPlan {
                                 crate::robot::Robot::load(&spec.robot).map_err(SetupError::from)?;
                             let dest = point_dir.join("robot.toml");
                             write_with(&robot.params_path, key, v, &dest, Some(&robot.urdf_path))?;
+                            swept = Some((robot.params_path.clone(), dest.clone()));
                             (spec.arena.clone(), dest)
                         } else {
                             let key = p.key.strip_prefix("arena.").expect("checked at parse");
                             let dest = point_dir.join("arena.toml");
                             write_with(&spec.arena, key, v, &dest, None)?;
+                            swept = Some((spec.arena.clone(), dest.clone()));
                             (dest, spec.robot.clone())
                         }
                     }
@@ -372,12 +559,27 @@ impl SweepPlan {
                     Some(agent) => BodySpec::Point(agent.clone()),
                     None => BodySpec::Robot(&robot),
                 };
-                let mut setup = Setup::builder(&arena)
+                let built = Setup::builder(&arena)
                     .body(body)
                     .controller_spec(&spec.controller)
                     .model(self.model.as_deref())
                     .scale(scale)
-                    .build()?;
+                    .build();
+                // A value (or a key) the file refuses is the flag's fault: name the flag and
+                // the user's file, not the generated copy.
+                let mut setup = match (built, &swept, &spec.param, value) {
+                    (Ok(setup), ..) => setup,
+                    (Err(e), Some((original, copy)), Some(p), Some(v)) => {
+                        let why = e
+                            .to_string()
+                            .replace(&copy.display().to_string(), "the swept copy");
+                        return Err(SweepError::Param {
+                            path: original.clone(),
+                            problem: format!("`--param {}` = {v} is refused: {why}", p.key),
+                        });
+                    }
+                    (Err(e), ..) => return Err(e.into()),
+                };
                 if let Some(stop) = &self.interrupt {
                     setup = setup.with_interrupt(stop.clone());
                 }
@@ -430,7 +632,12 @@ impl SweepPlan {
             Some(k) if against_param => k.to_string(),
             _ => "displacement scale (robot m per moth m)".to_string(),
         };
-        rate_chart_svg(
+        let marks = if against_param {
+            Vec::new()
+        } else {
+            self.marks()
+        };
+        let rates = rate_chart_svg(
             &format!(
                 "{} in {}: success rate, {} trials per point, 95 % Wilson intervals",
                 spec.controller.as_str(),
@@ -439,7 +646,70 @@ impl SweepPlan {
             ),
             &x_label,
             &series,
-        )
+            &marks,
+        );
+        // The same points' median time to source (s) with its quartiles, over successes.
+        let mut times: Vec<RateSeries> = series
+            .iter()
+            .map(|s| RateSeries {
+                label: s.label.clone(),
+                points: Vec::new(),
+            })
+            .collect();
+        for p in &sweep.points {
+            let (x, label) = self.position(p, against_param);
+            let line = times.iter_mut().find(|t| t.label == label);
+            if let (Some(q), Some(line)) = (p.summary.time_to_source_s.as_ref(), line) {
+                line.points.push((x, q.median, q.q1, q.q3));
+            }
+        }
+        let top = times
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.3))
+            .fold(0.0, f64::max);
+        // A top of five round steps (1, 2 or 5 times a power of ten).
+        let step = if top > 0.0 {
+            let raw = 1.1 * top / 5.0;
+            let decade = 10f64.powf(raw.log10().floor());
+            [1.0, 2.0, 5.0, 10.0]
+                .into_iter()
+                .map(|k| k * decade)
+                .find(|&v| v >= raw)
+                .unwrap_or(10.0 * decade)
+        } else {
+            0.2
+        };
+        let top = 5.0 * step;
+        let times_svg = value_chart_svg(
+            "median time to source, s (quartiles; successes only)",
+            &x_label,
+            &times,
+            top,
+            &|v| format!("{v:.0} s"),
+            &marks,
+        );
+        side_by_side(&[rates, times_svg])
+    }
+
+    /// A point's place on the chart: its x and its series' label.
+    fn position(&self, p: &SweepPoint, against_param: bool) -> (f64, String) {
+        let spec = &self.spec;
+        if against_param {
+            let v: f64 = p.value.as_deref().unwrap_or("0").parse().unwrap_or(0.0);
+            (v, format!("scale {}", p.scale))
+        } else {
+            (
+                p.scale,
+                p.value
+                    .as_ref()
+                    .map_or(spec.controller.as_str().to_string(), |v| {
+                        format!(
+                            "{} = {v}",
+                            spec.param.as_ref().map_or("", |k| k.key.as_str())
+                        )
+                    }),
+            )
+        }
     }
 }
 
@@ -453,8 +723,9 @@ impl Sweep {
     }
 
     /// `sweep.csv`: `point,scale,param,value,n,successes,rate,ci_low,ci_high,
-    /// time_to_source_median_s`, one row per point (rates to 6 decimals, the median time to
-    /// source in s to 3, empty without successes).
+    /// time_to_source_median_s,mcnemar_p_vs_previous`, one row per point (rates to 6 decimals,
+    /// the median time to source in s to 3, empty without successes; the two-sided p of
+    /// McNemar's exact test against the previous point on the same seeds, empty for the first).
     pub fn csv(&self) -> Vec<u8> {
         let mut csv = CsvText::new([
             "point",
@@ -467,9 +738,13 @@ impl Sweep {
             "ci_low",
             "ci_high",
             "time_to_source_median_s",
+            "mcnemar_p_vs_previous",
         ]);
         for (k, p) in self.points.iter().enumerate() {
             let s = &p.summary;
+            let paired = k
+                .checked_sub(1)
+                .map(|j| mcnemar_between(&self.points[j], p).2);
             csv.row([
                 k.to_string(),
                 p.scale.to_string(),
@@ -483,9 +758,80 @@ impl Sweep {
                 s.time_to_source_s
                     .as_ref()
                     .map_or(String::new(), |q| format!("{:.3}", q.median)),
+                paired.map_or(String::new(), |p| format!("{p:.6}")),
             ]);
         }
         csv.into_bytes()
+    }
+
+    /// The point `objective` chooses ([`Objective`]); None for a sweep without points.
+    pub fn choose(&self, objective: Objective) -> Option<Choice> {
+        let time = |k: usize| {
+            self.points[k]
+                .summary
+                .time_to_source_s
+                .as_ref()
+                .map_or(f64::INFINITY, |q| q.median)
+        };
+        let rate = |k: usize| self.points[k].summary.rate;
+        let by_rate = |a: &usize, b: &usize| {
+            rate(*b)
+                .total_cmp(&rate(*a))
+                .then(time(*a).total_cmp(&time(*b)))
+                .then(a.cmp(b))
+        };
+        let by_time = |a: &usize, b: &usize| {
+            time(*a)
+                .total_cmp(&time(*b))
+                .then(rate(*b).total_cmp(&rate(*a)))
+                .then(a.cmp(b))
+        };
+        let all: Vec<usize> = (0..self.points.len()).collect();
+        let best_rate = *all.iter().min_by(|a, b| by_rate(a, b))?;
+        let (best, why) = match objective {
+            Objective::Rate => (
+                best_rate,
+                "the highest success rate (among equal rates, the shorter median time to source)"
+                    .to_string(),
+            ),
+            Objective::Time => match all.iter().filter(|&&k| time(k).is_finite()).min_by(|a, b| by_time(a, b)) {
+                Some(&k) => (
+                    k,
+                    "the shortest median time to source among the points with a success (among equal times, the higher rate)".to_string(),
+                ),
+                None => (
+                    best_rate,
+                    "no point had a success, so the highest rate (time cannot choose)".to_string(),
+                ),
+            },
+            Objective::Both => {
+                let tied: Vec<usize> = all
+                    .iter()
+                    .copied()
+                    .filter(|&k| {
+                        let (only_best, only_k, _) =
+                            mcnemar_between(&self.points[best_rate], &self.points[k]);
+                        k == best_rate || mcnemar_exact_worse(only_best, only_k) >= BOTH_ALPHA
+                    })
+                    .collect();
+                let k = *tied
+                    .iter()
+                    .min_by(|a, b| by_time(a, b))
+                    .unwrap_or(&best_rate);
+                (
+                    k,
+                    format!(
+                        "the shortest median time to source among the {} points whose rate is not significantly below the best (McNemar's exact one-sided test on the same seeds, alpha {BOTH_ALPHA})",
+                        tied.len()
+                    ),
+                )
+            }
+        };
+        Some(Choice {
+            best,
+            objective,
+            why,
+        })
     }
 
     /// The best point and the next best (by success rate, earlier points first among equals);
@@ -550,7 +896,61 @@ mod tests {
             value: Some("0.9".into()),
             dir: PathBuf::new(),
             summary,
+            successes_by_trial: Vec::new(),
         }
+    }
+
+    /// A point of `outcomes` (1 success, 0 failure) with median time `t` s.
+    fn paired_point(scale: f64, outcomes: &[u8], t: Option<f64>) -> SweepPoint {
+        let n = outcomes.len() as u64;
+        let k = outcomes.iter().filter(|&&o| o == 1).count() as u64;
+        let (lo, hi) = crate::stats::wilson_interval(k, n, crate::stats::Z_95);
+        let mut p = point(scale, k as f64 / n as f64, [lo, hi]);
+        p.summary.successes = k;
+        p.summary.n = n;
+        p.summary.time_to_source_s = t.map(|median| Quartiles {
+            q1: median,
+            median,
+            q3: median,
+        });
+        p.successes_by_trial = outcomes.iter().map(|&o| Some(o == 1)).collect();
+        p
+    }
+
+    #[test]
+    fn each_objective_chooses_by_its_rule() {
+        let sweep = Sweep {
+            key: None,
+            points: vec![
+                // 8/10, slow
+                paired_point(10.0, &[1, 1, 1, 1, 1, 1, 1, 1, 0, 0], Some(180.0)),
+                // 8/10 too, faster: rate's tie is broken by time
+                paired_point(20.0, &[1, 1, 1, 1, 1, 1, 1, 0, 1, 0], Some(60.0)),
+                // 7/10, fastest, not significantly below 8/10 on the same seeds
+                paired_point(30.0, &[1, 1, 1, 1, 1, 1, 1, 0, 0, 0], Some(40.0)),
+                // 1/10, fastest of all, far below
+                paired_point(40.0, &[0, 0, 0, 0, 0, 0, 0, 0, 0, 1], Some(20.0)),
+            ],
+        };
+        assert_eq!(sweep.choose(Objective::Rate).unwrap().best, 1);
+        assert_eq!(sweep.choose(Objective::Time).unwrap().best, 3);
+        let both = sweep.choose(Objective::Both).unwrap();
+        assert_eq!(both.best, 2, "{}", both.why);
+        assert!(both.why.contains("3 points"), "{}", both.why);
+        // Neighbours on the same seeds: 10 vs 20 differ in two trials, one each way.
+        let (a, b, p) = mcnemar_between(&sweep.points[0], &sweep.points[1]);
+        assert_eq!((a, b), (1, 1));
+        assert!((p - 1.0).abs() < 1e-12);
+        let csv = String::from_utf8(sweep.csv()).unwrap();
+        assert!(csv.lines().nth(2).unwrap().ends_with(",1.000000"), "{csv}");
+        assert!(
+            Sweep {
+                key: None,
+                points: vec![]
+            }
+            .choose(Objective::Both)
+            .is_none()
+        );
     }
 
     #[test]
@@ -574,7 +974,7 @@ mod tests {
         let csv = String::from_utf8(sweep.csv()).unwrap();
         assert_eq!(
             csv.lines().nth(1),
-            Some("0,10,robot.motor.mismatch,0.9,10,0,0.500000,0.200000,0.800000,2.500")
+            Some("0,10,robot.motor.mismatch,0.9,10,0,0.500000,0.200000,0.800000,2.500,")
         );
         let one = Sweep {
             key: None,

@@ -530,11 +530,6 @@ pub fn trajectory_svg(
     out
 }
 
-/// Horizontal grid lines at 0, 20, ..., 100 % from x = `m` to `m + w`, labelled on the left.
-fn percent_grid(out: &mut String, m: f64, w: f64, py: &dyn Fn(f64) -> f64) {
-    value_grid(out, m, w, py, 1.0, &|v| format!("{:.0} %", 100.0 * v));
-}
-
 /// Six horizontal grid lines from 0 to `y_max`, labelled by `fmt`.
 fn value_grid(
     out: &mut String,
@@ -567,8 +562,44 @@ pub struct RateSeries {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-/// Success rate (0..1) against a swept value, with interval bars, one line per series.
-pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> String {
+/// A vertical mark on a chart: a value of the swept quantity worth seeing (a derived scale).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChartMark {
+    /// Where, in the swept quantity's units.
+    pub x: f64,
+    /// What it is, written beside the line.
+    pub label: String,
+}
+
+/// Success rate (0..1) against a swept value, with interval bars, one line per series, and
+/// dashed vertical `marks`.
+pub fn rate_chart_svg(
+    title: &str,
+    x_label: &str,
+    series: &[RateSeries],
+    marks: &[ChartMark],
+) -> String {
+    value_chart_svg(
+        title,
+        x_label,
+        series,
+        1.0,
+        &|v| format!("{:.0} %", 100.0 * v),
+        marks,
+    )
+}
+
+/// Values from 0 to `y_max` (each number written by `fmt`) against a swept value, with
+/// whiskers (a [`RateSeries`] then holds values and their spread, not rates), one line per
+/// series, and dashed vertical `marks`.
+pub fn value_chart_svg(
+    title: &str,
+    x_label: &str,
+    series: &[RateSeries],
+    y_max: f64,
+    fmt: &dyn Fn(f64) -> String,
+    marks: &[ChartMark],
+) -> String {
     let (w, h, m) = (560.0, 320.0, 60.0);
     let xs: Vec<f64> = series
         .iter()
@@ -576,13 +607,14 @@ pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> Stri
         .collect();
     let (x0, x1) = xs
         .iter()
+        .chain(marks.iter().map(|k| &k.x))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         });
     let pad = if x1 > x0 { 0.05 * (x1 - x0) } else { 1.0 };
     let (x0, x1) = (x0 - pad, x1 + pad);
     let px = |x: f64| m + (x - x0) / (x1 - x0) * w;
-    let py = |y: f64| m + (1.0 - y) * h;
+    let py = |y: f64| m + (1.0 - y / y_max) * h;
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -599,7 +631,18 @@ pub fn rate_chart_svg(title: &str, x_label: &str, series: &[RateSeries]) -> Stri
         m + h,
         m + h
     );
-    percent_grid(&mut out, m, w, &py);
+    value_grid(&mut out, m, w, &py, y_max, fmt);
+    for (k, mark) in marks.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            r##"<line x1="{x:.1}" y1="{m}" x2="{x:.1}" y2="{:.1}" stroke="#555" stroke-dasharray="5,4"/><text x="{:.1}" y="{:.1}" fill="#555">{}</text>"##,
+            m + h,
+            px(mark.x) + 4.0,
+            m + 14.0 + 14.0 * k as f64,
+            escape(&mark.label),
+            x = px(mark.x),
+        );
+    }
     let mut ticks: Vec<f64> = xs.clone();
     ticks.sort_by(f64::total_cmp);
     ticks.dedup();

@@ -415,7 +415,38 @@ fn sweep_names_the_best_scale_and_writes_its_files() {
     // Too small a scale crawls, too large a one overshoots the plume: the best lies between.
     assert!(rates[1] > rates[0] && rates[1] > rates[2], "{rates:?}");
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("best: scale 10"), "{stdout}");
+    assert!(stdout.contains("best by rate: scale 10"), "{stdout}");
+    // The choice is written, with the line that applies it to the robot file.
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("best.json")).unwrap()).unwrap();
+    assert_eq!(best["objective"], "rate");
+    assert_eq!(best["scale"], 10.0);
+    let apply = best["apply"].as_str().unwrap();
+    assert!(
+        apply.contains("displacement_scale = 10") && apply.contains("mecanum.toml"),
+        "{apply}"
+    );
+    assert!(stdout.contains(&format!("apply: {apply}")), "{stdout}");
+    // Neighbouring points are tested on their shared seeds.
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with(",mcnemar_p_vs_previous")
+    );
+    let p: f64 = csv
+        .lines()
+        .nth(2)
+        .unwrap()
+        .rsplit(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((0.0..=1.0).contains(&p), "{csv}");
+    // The chart marks the scale derived from the robot's speeds, beside the time to source.
+    let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
+    assert!(svg.contains("derived 27.7") && svg.contains("median time to source"));
     assert!(
         std::fs::read_to_string(out.join("sweep.svg"))
             .unwrap()
@@ -657,4 +688,35 @@ fn rehearse_notes_a_robot_scale_that_is_not_the_derived_one() {
         "{}",
         stderr(&o)
     );
+}
+
+/// A swept key that the file does not have is the flag's fault: the error names the flag and
+/// the user's own file, not the generated copy, and nothing runs.
+#[test]
+fn a_sweep_key_typo_names_the_flag_and_the_users_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--arena",
+        "arenas/robot-open.toml",
+        "--controller",
+        "pmoth",
+        "--param",
+        "robot.motor.mismach=1,2",
+        "--trials",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("robots/mecanum.toml")
+            && err.contains("--param robot.motor.mismach")
+            && err.contains("unknown field `mismach`")
+            && !err.contains("p000"),
+        "{err}"
+    );
+    assert!(!out.join("sweep.csv").exists());
 }
