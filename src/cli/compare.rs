@@ -2,7 +2,7 @@
 //! 1: it is worse at the given alpha; 2: error.
 use std::process::ExitCode;
 
-use cpt_arena::experiment::compare::{compare, compare_allowing_partial};
+use cpt_arena::experiment::compare::{compare, compare_allowing_partial, plan_gate};
 
 use super::flags::CompareArgs;
 
@@ -16,17 +16,18 @@ use super::flags::CompareArgs;
 /// outside (0, 1), an unreadable batch, a batch without finished trials, or batches on
 /// different arena or robot files without `--allow-different` is an error.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    if args.plan {
+        return plan(&args);
+    }
+    let (Some(base), Some(candidate)) = (&args.base, &args.candidate) else {
+        anyhow::bail!("compare needs BASE_DIR and CAND_DIR (or --plan)");
+    };
     let compare = if args.allow_partial {
         compare_allowing_partial
     } else {
         compare
     };
-    let c = compare(
-        &args.base,
-        &args.candidate,
-        args.alpha,
-        args.allow_different,
-    )?;
+    let c = compare(base, candidate, args.alpha, args.allow_different)?;
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&c)?)?;
     } else {
@@ -72,4 +73,48 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// `compare --plan --drop D`: the trials per batch a gate needs to detect a drop of D from the
+/// base rate (BASE_DIR's summary, or --rate) at --alpha with --power ([`plan_gate`]).
+fn plan(args: &CompareArgs) -> anyhow::Result<ExitCode> {
+    let drop = args.drop.unwrap_or(0.1);
+    let base_rate = match (&args.base, args.rate) {
+        (Some(dir), _) => {
+            let (_, rows) = cpt_arena::experiment::batch::read_batch(dir)?;
+            let counted: Vec<_> = rows.iter().filter(|r| !r.outcome.is_error()).collect();
+            if counted.is_empty() {
+                anyhow::bail!("{} holds no finished trials", dir.display());
+            }
+            let k = counted
+                .iter()
+                .filter(|r| r.outcome.as_str() == "success")
+                .count();
+            k as f64 / counted.len() as f64
+        }
+        (None, Some(r)) => r,
+        (None, None) => anyhow::bail!("--plan needs the base rate: BASE_DIR or --rate"),
+    };
+    let p = plan_gate(base_rate, drop, args.alpha, args.power)?;
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&p)?)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    outln!(
+        "To see a drop from {:.1} % to {:.1} % (one-sided, alpha {}, power {}):",
+        100.0 * p.base_rate,
+        100.0 * (p.base_rate - p.drop),
+        p.alpha,
+        p.power
+    )?;
+    outln!(
+        "  {} trials per batch on different seeds (Fisher's exact test);",
+        p.trials_unpaired
+    )?;
+    outln!(
+        "  on the same seeds (McNemar's exact test) about {} if paired trials ended alike no more often than independent ones, and fewer the more they do (the same plumes make them agree).",
+        p.trials_paired_at_most
+    )?;
+    outln!("(normal approximations of the two tests; the exact tests need a few more)")?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -254,10 +254,12 @@ impl std::str::FromStr for ControllerArg {
 /// `--link-latency`, `--reply-timeout`, `--start-timeout`, `--fresh-process` (`run`, `batch`,
 /// `sweep` with `--controller external`; `rehearse`, where a program is one more contender).
 #[derive(Debug, Args)]
-#[command(next_help_heading = "External controller (--controller external)")]
+#[command(
+    next_help_heading = "External controller program (--controller external; in rehearse, one more contender)"
+)]
 pub struct ExternalFlags {
     /// The program to start, a command line without a shell (quotes group words); it speaks
-    /// JSON Lines on its stdin/stdout (`cpt_arena::formats`, "External controller protocol").
+    /// JSON Lines on its stdin/stdout (docs/FORMATS.md, "External controller protocol").
     #[arg(long, value_name = "'CMD ARGS'", conflicts_with = "connect")]
     pub exec: Option<String>,
     /// A program already listening on HOST:PORT (TCP); one connection per worker.
@@ -620,10 +622,26 @@ pub struct ViewArgs {
 /// Flags of `cpt-arena compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// The base batch directory.
-    pub base: PathBuf,
-    /// The candidate batch directory.
-    pub candidate: PathBuf,
+    /// The base batch directory (with --plan: optional, its rate is the base rate).
+    #[arg(required_unless_present = "plan")]
+    pub base: Option<PathBuf>,
+    /// The candidate batch directory (not with --plan).
+    #[arg(required_unless_present = "plan", conflicts_with = "plan")]
+    pub candidate: Option<PathBuf>,
+    /// Plan a gate instead of running one: how many trials per batch detect a drop of
+    /// --drop in the success rate at --alpha with --power (the base rate from BASE_DIR's
+    /// summary or --rate).
+    #[arg(long, requires = "drop")]
+    pub plan: bool,
+    /// With --plan: the drop to detect, as a rate difference (0.1 = ten points).
+    #[arg(long, requires = "plan")]
+    pub drop: Option<f64>,
+    /// With --plan: the base success rate (0..1), when no BASE_DIR is given.
+    #[arg(long, requires = "plan", conflicts_with = "base")]
+    pub rate: Option<f64>,
+    /// With --plan: the probability of detecting the drop when it is there.
+    #[arg(long, default_value_t = 0.8, requires = "plan")]
+    pub power: f64,
     /// Significance level of the one-sided test.
     #[arg(long, default_value_t = 0.05)]
     pub alpha: f64,

@@ -306,3 +306,107 @@ pub fn differences(base: &Experiment, cand: &Experiment) -> Vec<String> {
     );
     out
 }
+
+/// How many trials a gate needs (`compare --plan`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GatePlan {
+    /// The base success rate, 0..1.
+    pub base_rate: f64,
+    /// The drop to detect, 0..1 (the candidate's rate is `base_rate - drop`).
+    pub drop: f64,
+    /// Significance level of the one-sided test.
+    pub alpha: f64,
+    /// Probability of detecting the drop when it is there.
+    pub power: f64,
+    /// Trials per batch for two independent batches (Fisher's test): the normal approximation
+    /// of the one-sided two-proportion test, rounded up.
+    pub trials_unpaired: u64,
+    /// Trials per batch on the same seeds (McNemar's test) when the paired trials end alike no
+    /// more often than independent ones would; on the same plumes they agree more, and fewer
+    /// trials do.
+    pub trials_paired_at_most: u64,
+}
+
+/// Why a gate could not be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// A value out of range; holds the flag and the problem.
+    #[error("{0}: {1}")]
+    Bad(&'static str, String),
+}
+
+/// The trials per batch that detect a drop of `drop` from `base_rate` with a one-sided test at
+/// `alpha` with probability `power`: unpaired, n = (z_a sqrt(2 p q) + z_b sqrt(p0 q0 + p1 q1))^2
+/// / drop^2 with p the mean of the two rates; paired (McNemar, discordant share psi = p0 q1 +
+/// p1 q0 when the pairs are independent), n = (z_a sqrt(psi) + z_b sqrt(psi - drop^2))^2 /
+/// drop^2.
+///
+/// # Errors
+/// A rate outside 0..1, a drop that is not positive or exceeds the rate, an alpha or a power
+/// outside (0, 1).
+pub fn plan_gate(base_rate: f64, drop: f64, alpha: f64, power: f64) -> Result<GatePlan, PlanError> {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    let open01 = |v: f64| v > 0.0 && v < 1.0;
+    if !(0.0..=1.0).contains(&base_rate) {
+        return Err(PlanError::Bad(
+            "--rate",
+            format!("must lie in 0..1, got {base_rate}"),
+        ));
+    }
+    if !(drop > 0.0 && drop <= base_rate) {
+        return Err(PlanError::Bad(
+            "--drop",
+            format!("must be positive and at most the base rate {base_rate}, got {drop}"),
+        ));
+    }
+    if !open01(alpha) {
+        return Err(PlanError::Bad(
+            "--alpha",
+            format!("must lie strictly between 0 and 1, got {alpha}"),
+        ));
+    }
+    if !open01(power) {
+        return Err(PlanError::Bad(
+            "--power",
+            format!("must lie strictly between 0 and 1, got {power}"),
+        ));
+    }
+    let normal = Normal::standard();
+    let (za, zb) = (normal.inverse_cdf(1.0 - alpha), normal.inverse_cdf(power));
+    let (p0, p1) = (base_rate, base_rate - drop);
+    let p = 0.5 * (p0 + p1);
+    let unpaired = (za * (2.0 * p * (1.0 - p)).sqrt()
+        + zb * (p0 * (1.0 - p0) + p1 * (1.0 - p1)).sqrt())
+    .powi(2)
+        / (drop * drop);
+    let psi = p0 * (1.0 - p1) + p1 * (1.0 - p0);
+    let paired =
+        (za * psi.sqrt() + zb * (psi - drop * drop).max(0.0).sqrt()).powi(2) / (drop * drop);
+    Ok(GatePlan {
+        base_rate,
+        drop,
+        alpha,
+        power,
+        trials_unpaired: unpaired.ceil() as u64,
+        trials_paired_at_most: paired.ceil() as u64,
+    })
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use super::*;
+
+    /// The textbook figure: 60 % against 50 %, one-sided 0.05, power 0.8: about 305 per group.
+    #[test]
+    fn a_ten_point_drop_from_sixty_percent_needs_about_three_hundred_trials() {
+        let p = plan_gate(0.6, 0.1, 0.05, 0.8).unwrap();
+        assert_eq!(p.trials_unpaired, 305);
+        // Halving the drop roughly quadruples the trials.
+        let half = plan_gate(0.6, 0.05, 0.05, 0.8).unwrap();
+        let ratio = half.trials_unpaired as f64 / p.trials_unpaired as f64;
+        assert!((ratio - 4.0).abs() < 0.2, "{ratio}");
+        assert!(plan_gate(0.6, 0.7, 0.05, 0.8).is_err());
+        assert!(plan_gate(0.6, 0.1, 0.05, 1.0).is_err());
+    }
+}

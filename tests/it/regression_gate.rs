@@ -169,3 +169,24 @@ fn a_smaller_candidate_on_the_same_seeds_is_paired_and_what_differs_is_named() {
         "{c}"
     );
 }
+
+/// `compare --plan` says how many trials a gate needs, from the baseline's own rate.
+#[test]
+fn compare_plans_the_trials_a_drop_needs() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["compare", "--plan", "--drop", "0.1", "--json"])
+        .arg(root().join("tests/baselines/robot-open-gp"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(p["base_rate"], 0.435);
+    let n = p["trials_unpaired"].as_u64().unwrap();
+    assert!((250..350).contains(&n), "{p}");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["compare", "--plan", "--drop", "0.9", "--rate", "0.5"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--drop"));
+}
