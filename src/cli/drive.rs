@@ -66,13 +66,13 @@ pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
         r.pwm[3]
     )?;
     outln!(
-        "  commanded displacement dx {:+.4} m  dy {:+.4} m  |d| {:.4} m",
+        "  commanded displacement dx {:+.4} m  dy {:+.4} m  |d| {:.4} m  (world frame: the arena's x, y)",
         r.commanded_displacement_m[0],
         r.commanded_displacement_m[1],
         r.commanded_displacement_m[0].hypot(r.commanded_displacement_m[1])
     )?;
     outln!(
-        "  achieved displacement  dx {:+.4} m  dy {:+.4} m  |d| {:.4} m",
+        "  achieved displacement  dx {:+.4} m  dy {:+.4} m  |d| {:.4} m  (world frame)",
         r.achieved_displacement_m[0],
         r.achieved_displacement_m[1],
         r.achieved_displacement_m[0].hypot(r.achieved_displacement_m[1])
@@ -94,6 +94,11 @@ pub fn run_drive(args: DriveArgs) -> anyhow::Result<ExitCode> {
         r.mean_slip_mps[2],
         r.mean_slip_mps[3]
     )?;
+    if let Some(t) = r.left_field_at_s {
+        outln!(
+            "  left the field         at {t:.3} s (a trial ends there as left_field in an open field; drive goes on to show the motion)"
+        )?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -34,7 +34,43 @@ pub fn run(args: PlumeArgs) -> anyhow::Result<ExitCode> {
     })?;
     super::batch::warn(plan.warning());
     let out = args.out.with_context(missing)?;
-    plan.run(&out, &mut PlumeBar::default())?;
+    let map = plan.run(&out, &mut PlumeBar::default())?;
+    outln!(
+        "Plume of {} over {:.1} s, {} valve openings, seed {}: {} grid cells, {} probes",
+        plan.arena().name,
+        map.duration_s,
+        map.pulses,
+        args.seed,
+        map.mean_v.len(),
+        plan.probes().len()
+    )?;
+    // The per-probe statistics as written to probes.csv.
+    let probes = std::fs::read_to_string(out.join("probes.csv"))
+        .with_context(|| format!("{}", out.join("probes.csv").display()))?;
+    outln!("probe  x_m     y_m     intermittency  hits/s  puff fraction  peak CV  mean ppm")?;
+    for line in probes.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() >= 8 {
+            outln!(
+                "{:>5}  {:<6}  {:<6}  {:<13}  {:<6}  {:<13}  {:<7}  {}",
+                f[0],
+                f[1],
+                f[2],
+                f[3],
+                f[4],
+                f[5],
+                f[6],
+                f[7]
+            )?;
+        }
+    }
+    outln!(
+        "(intermittency: share of samples above clean air; hits: P-Moth's rising edges; puff fraction: share of valve periods with a hit; peak CV: spread of the per-period peaks)"
+    )?;
+    outln!(
+        "Written to {}: plume.svg, snapshot.svg, mean_map.csv/.svg, detection_rate.csv/.svg, intermittency_map.csv, probe.csv, probes.csv, probes.json, widths.csv",
+        out.display()
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 

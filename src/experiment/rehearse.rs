@@ -230,6 +230,16 @@ impl RehearsalPlan {
     pub fn new(spec: RehearsalSpec) -> Result<RehearsalPlan, RehearsalError> {
         check_trials(spec.trials)?;
         let jobs = check_jobs(spec.jobs)?;
+        // The robot must fit the arena before anything about a controller is worth saying (a
+        // wind tunnel's clocks do not suit the robot's model either, but its walls come first).
+        {
+            let arena = crate::arena::Arena::load(&spec.arena).map_err(SetupError::from)?;
+            let robot = crate::robot::Robot::load(&spec.robot).map_err(SetupError::from)?;
+            for &start in &arena.starts {
+                crate::world::World::new(&arena, &robot, start)
+                    .map_err(|e| RehearsalError::Trial(TrialError::World(e)))?;
+            }
+        }
         let mut setups: Vec<(&'static str, Role, Setup)> = Vec::new();
         for kind in REHEARSED {
             let model = if kind.uses_model() {

@@ -33,6 +33,9 @@ pub struct DriveReport {
     pub mean_slip_mps: [f64; 4],
     /// PWM counts the feedforward loop sent (FL, FR, RL, RR).
     pub pwm: [i32; 4],
+    /// When the robot's centre first left the field, s (None if it stayed in): a trial ends
+    /// there as `left_field` in an open field; `drive` goes on to show the motion.
+    pub left_field_at_s: Option<f64>,
 }
 
 fn wrap_angle(a: f64) -> f64 {
@@ -54,8 +57,13 @@ pub fn drive(
     // The commanded motion, integrated exactly (a constant twist is an arc).
     let (mut cx, mut cy, mut ch) = (start.x_m, start.y_m, start.heading_rad);
     let dt = world.dt_s();
-    for _ in 0..steps {
+    let mut left_field_at_s = None;
+    for k in 0..steps {
         world.step();
+        let p = world.pose();
+        if left_field_at_s.is_none() && !arena.field.contains(p.x_m, p.y_m) {
+            left_field_at_s = Some((k + 1) as f64 * dt);
+        }
         let mid = ch + 0.5 * v.wz_radps * dt;
         let (s, c) = mid.sin_cos();
         let chord = if v.wz_radps.abs() * dt > 1e-12 {
@@ -94,6 +102,7 @@ pub fn drive(
         heading_drift_rad: wrap_angle(end.heading_rad - start.heading_rad - commanded_turn),
         mean_slip_mps: world.mean_abs_slip_mps(),
         pwm: world.pwm(),
+        left_field_at_s,
     })
 }
 

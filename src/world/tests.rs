@@ -381,3 +381,18 @@ fn an_l_shaped_walled_field_holds_the_robot_at_its_inner_corner() {
         assert!(a.field.contains(p.x_m, p.y_m), "left the field at {p:?}");
     }
 }
+
+/// Driving straight upwind from robot-open's start leaves the open field 1.65 m later, at the
+/// upwind edge: distance / speed, plus the motors' lag; a short drive stays in.
+#[test]
+fn drive_says_when_the_robot_leaves_the_field() {
+    let a =
+        Arena::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("arenas/robot-open.toml")).unwrap();
+    let r = robot();
+    let v = BodyVelocity::new(0.2, 0.0, 0.0);
+    let long = drive(&a, &r, a.starts[0], v, 10.0).unwrap();
+    let t = long.left_field_at_s.unwrap();
+    assert!((t - 1.65 / 0.2).abs() < 0.3, "left at {t} s");
+    let short = drive(&a, &r, a.starts[0], v, 2.0).unwrap();
+    assert_eq!(short.left_field_at_s, None);
+}

@@ -720,3 +720,25 @@ fn a_sweep_key_typo_names_the_flag_and_the_users_file() {
     );
     assert!(!out.join("sweep.csv").exists());
 }
+
+/// Rehearsing the robot in the wind tunnel is refused for what is wrong first: the robot does
+/// not fit between the walls (not the model's inputs, which the tunnel's clocks also miss).
+#[test]
+fn rehearse_in_the_wind_tunnel_names_the_walls() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "rehearse",
+        "--arena",
+        "arenas/tunnel-open.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("between this field's walls") && !err.contains("inputs"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

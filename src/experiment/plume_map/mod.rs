@@ -256,6 +256,11 @@ impl PlumeMapPlan {
         self.warning.as_deref()
     }
 
+    /// The arena whose plume is mapped.
+    pub fn arena(&self) -> &crate::arena::Arena {
+        &self.arena
+    }
+
     /// The probes' positions (x, y), m.
     pub fn probes(&self) -> &[(f64, f64)] {
         &self.probes
