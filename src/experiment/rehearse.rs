@@ -487,6 +487,11 @@ impl RehearsalPlan {
                 rate: r.summary.rate,
                 rate_ci95: r.summary.rate_ci95,
                 paper_rate: r.reference.map(|p| p.rate),
+                reference_word: if self.reference == Some(Reference::paper()) {
+                    "paper"
+                } else {
+                    "real"
+                },
                 trial: run.as_ref().map(|run| &run.result),
             })
             .collect();

@@ -17,6 +17,8 @@ pub struct RehearsedController<'a> {
     pub rate_ci95: [f64; 2],
     /// The paper's rate for it, 0..1, drawn as a marker (None when the paper did not run it).
     pub paper_rate: Option<f64>,
+    /// The word written beside the reference marker (`paper`, or `real` for a lab's trials).
+    pub reference_word: &'a str,
     /// Its trial 0, with the trajectory, drawn on the map (None: bar only).
     pub trial: Option<&'a TrialResult>,
 }
@@ -35,14 +37,14 @@ pub fn rehearsal_figure(
         .iter()
         .map(|c| RateBar {
             label: if c.control {
-                format!("{} (control)", c.name)
+                format!("{}\n(control)", c.name)
             } else {
                 c.name.to_string()
             },
             rate: c.rate,
             low: c.rate_ci95[0],
             high: c.rate_ci95[1],
-            reference: c.paper_rate,
+            reference: c.paper_rate.map(|r| (c.reference_word.to_string(), r)),
             dots: Vec::new(),
         })
         .collect();

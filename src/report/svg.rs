@@ -446,6 +446,31 @@ pub const PALETTE: [&str; 8] = [
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000",
 ];
 
+/// The colour of a controller state, the same in every figure and page: each built-in
+/// controller's states have their own (the random walk that precedes the GP's first four samples
+/// grey), and any other label (an external program's) one drawn from its name, so it too keeps
+/// its colour from figure to figure.
+pub fn state_colour(state: &str) -> &'static str {
+    match state {
+        "gp" => PALETTE[0],
+        "surge" => PALETTE[1],
+        "zigzag" => PALETTE[2],
+        "loop" => PALETTE[3],
+        "search" => PALETTE[4],
+        "upwind" => PALETTE[5],
+        "cross" => "#8C564B",
+        "random" => "#999999",
+        "start" | "end" => PALETTE[7],
+        other => {
+            // FNV-1a of the name: stable across runs, platforms and figures.
+            let h = other.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+                (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+            });
+            PALETTE[(h % 6) as usize]
+        }
+    }
+}
+
 /// A robot path to draw: one row per sample, each with the controller's state label.
 pub struct PathView<'a> {
     /// Text written beside the path's first point.
@@ -487,8 +512,7 @@ pub fn trajectory_svg(
             }
         }
     }
-    let colour_of =
-        |s: &str| PALETTE[states.iter().position(|x| *x == s).unwrap_or(0) % PALETTE.len()];
+    let colour_of = state_colour;
     for (k, p) in paths.iter().enumerate() {
         for w in p.points.windows(2) {
             let _ = writeln!(
@@ -526,8 +550,60 @@ pub fn trajectory_svg(
             escape(s)
         );
     }
+    if let Some((_, values)) = mean_ppm {
+        // The underlay's key below the states' legend: its log ramp, as drawn (same opacity).
+        let max = values.iter().copied().fold(1e-9, f64::max);
+        let top = MARGIN_PX + 10.0 + 18.0 * states.len() as f64 + 44.0;
+        let height = (MARGIN_PX + fr.h - top).max(60.0);
+        log_colour_bar(&mut out, lx, top, height, max, 0.55);
+    }
     out.push_str("</svg>\n");
     out
+}
+
+/// A vertical colour bar at (`x`, `top`) of `height` px for a log ramp from 0 to `max` ppm
+/// (colour t = ln(1 + v) / ln(1 + max)), drawn at `opacity` as the map it keys, with five
+/// ticks and the unit above.
+fn log_colour_bar(out: &mut String, x: f64, top: f64, height: f64, max: f64, opacity: f64) {
+    let _ = writeln!(
+        out,
+        r#"<text x="{x:.1}" y="{:.1}">mean ppm</text><text x="{x:.1}" y="{:.1}" font-size="10">(log scale)</text>"#,
+        top - 22.0,
+        top - 9.0
+    );
+    out.push_str("<g shape-rendering=\"crispEdges\">\n");
+    for k in 0..40 {
+        let _ = writeln!(
+            out,
+            r#"<rect x="{x:.1}" y="{:.2}" width="16" height="{:.2}" fill="{}" fill-opacity="{opacity}"/>"#,
+            top + height * (1.0 - (k + 1) as f64 / 40.0),
+            height / 40.0 + 0.3,
+            colour(k as f64 / 39.0)
+        );
+    }
+    out.push_str("</g>\n");
+    let _ = writeln!(
+        out,
+        r#"<rect x="{x:.1}" y="{top:.1}" width="16" height="{height:.1}" fill="none" stroke="black" stroke-width="0.5"/>"#
+    );
+    for k in 0..=4 {
+        let t = k as f64 / 4.0;
+        let v = ((1.0 + max).ln() * t).exp() - 1.0;
+        let y = top + height * (1.0 - t);
+        let label = if v >= 10.0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.2}")
+        };
+        let _ = writeln!(
+            out,
+            r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="black"/><text x="{:.1}" y="{:.1}">{label}</text>"#,
+            x + 16.0,
+            x + 20.0,
+            x + 23.0,
+            y + 4.0
+        );
+    }
 }
 
 /// Six horizontal grid lines from 0 to `y_max`, labelled by `fmt`.
@@ -709,8 +785,9 @@ pub struct RateBar {
     pub low: f64,
     /// Upper end of the interval whisker, 0..1.
     pub high: f64,
-    /// A reference rate drawn as a marker (the paper's figure).
-    pub reference: Option<f64>,
+    /// A reference rate drawn as a marker, with the word written beside it (`paper` for the
+    /// paper's figure, `real` for a lab's own trials).
+    pub reference: Option<(String, f64)>,
     /// Values drawn as dots over the bar (one per training draw; none for a single run).
     pub dots: Vec<f64>,
 }
@@ -753,11 +830,21 @@ pub fn value_bars_svg(
             py(b.high),
             x + 20.0,
             m + h + 18.0,
-            escape(&b.label),
+            escape(b.label.split('\n').next().unwrap_or("")),
             x + 20.0,
             py(b.high) - 6.0,
             fmt(b.rate)
         );
+        // A second line of the label (`(control)`), smaller, under the first.
+        if let Some(second) = b.label.split('\n').nth(1) {
+            let _ = writeln!(
+                out,
+                r#"<text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="10">{}</text>"#,
+                x + 20.0,
+                m + h + 44.0,
+                escape(second)
+            );
+        }
         for (i, &v) in b.dots.iter().enumerate() {
             let dx = 6.0 * (i as f64 - (b.dots.len() as f64 - 1.0) / 2.0);
             let _ = writeln!(
@@ -768,16 +855,18 @@ pub fn value_bars_svg(
                 fmt(v)
             );
         }
-        if let Some(r) = b.reference {
+        if let Some((word, r)) = &b.reference {
+            let r = *r;
             let _ = writeln!(
                 out,
-                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-dasharray="3 2" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="10">paper {}</text>"#,
+                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-dasharray="3 2" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="10">{} {}</text>"#,
                 x - 6.0,
                 py(r),
                 x + 46.0,
                 py(r),
                 x + 20.0,
                 m + h + 32.0,
+                escape(word),
                 fmt(r)
             );
         }

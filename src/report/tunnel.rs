@@ -54,7 +54,9 @@ pub fn tunnel_figure(trials: u64, odour: &str, panels: &[TunnelPanel<'_>]) -> St
                 rate: c.rate,
                 low: c.rate_ci95[0],
                 high: c.rate_ci95[1],
-                reference: c.paper.map(|p| p[0] as f64 / p[1] as f64),
+                reference: c
+                    .paper
+                    .map(|p| ("paper".to_string(), p[0] as f64 / p[1] as f64)),
                 dots: c.draws.clone(),
             })
             .collect();

@@ -49,7 +49,17 @@ pub(super) fn trial_page(replay: &Replay, back: Option<&str>) -> String {
         t.master_seed,
         t.environment_seed
     );
-    page(&title, &body, &inline_json(replay), TRIAL_JS)
+    // One colour per state, the same as in every SVG figure (report::svg::state_colour).
+    let colours: std::collections::BTreeMap<&str, &str> = replay
+        .states
+        .iter()
+        .map(|s| (s.as_str(), crate::report::svg::state_colour(s)))
+        .collect();
+    let script = format!(
+        "const STATE_COLOURS = {};\n{TRIAL_JS}",
+        inline_json(&colours)
+    );
+    page(&title, &body, &inline_json(replay), &script)
 }
 
 /// The page of a batch.

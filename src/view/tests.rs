@@ -105,3 +105,34 @@ fn a_rehearsal_or_tunnel_page_marks_the_papers_figure_and_a_sweep_none() {
     assert!(super::paper_figure(&tun, "obstacle/start0/gp", "gp").is_none());
     assert!(super::paper_figure(&sweep, "points/p000", "gp").is_none());
 }
+
+/// A state has one colour in every figure and page: the replay page carries the same colour
+/// for each of its states as the SVG figures draw.
+#[test]
+fn a_replay_page_colours_each_state_as_the_figures_do() {
+    use crate::report::svg::state_colour;
+    assert_eq!(state_colour("surge"), state_colour("surge"));
+    assert_ne!(state_colour("surge"), state_colour("zigzag"));
+    // An external program's own label keeps its colour too.
+    assert_eq!(state_colour("my-state"), state_colour("my-state"));
+    // A P-Moth trial: its states in the order it met them.
+    let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Pmoth)
+        .build()
+        .unwrap();
+    let (_, replay) = record_trial(&setup, 1, 0).unwrap();
+    assert!(replay.states.len() >= 2, "{:?}", replay.states);
+    let page = super::page::trial_page(&replay, None);
+    let mut sorted = replay.states.clone();
+    sorted.sort();
+    let colours = format!(
+        "const STATE_COLOURS = {{{}}};",
+        sorted
+            .iter()
+            .map(|s| format!("\"{s}\":\"{}\"", state_colour(s)))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    assert!(page.contains(&colours), "{}", &page[..page.len().min(2000)]);
+}

@@ -7,7 +7,9 @@
   const n = S.t_ms.length;
   const endS = Math.max(R.trial.end_time_s, n ? S.t_ms[n - 1] / 1000 : 0);
   const view = makeView(document.getElementById("arena"), R.arena, 900);
-  const stateColour = R.states.map(function (_, k) { return PALETTE[k % PALETTE.length]; });
+  const stateColour = R.states.map(function (s, k) {
+    return STATE_COLOURS[s] || PALETTE[k % PALETTE.length];
+  });
   const ROBOT = "#ff00ff"; // a colour nothing else uses, so a test can find the robot
 
   const legend = document.getElementById("legend");
