@@ -30,6 +30,7 @@ fn main() -> anyhow::Result<()> {
             y_m: 1.5,
             heading_rad: -std::f64::consts::FRAC_PI_2,
         }],
+        start_region: None,
         wind: Wind {
             speed_mps: 0.85,
             direction_rad: std::f64::consts::FRAC_PI_2,

@@ -56,6 +56,8 @@ pub const CONTROLLER: u64 = 2;
 pub const WHEELS: u64 = 3;
 /// Stream of the moment a replayed odour record begins at (environment seed).
 pub const ODOUR_PHASE: u64 = 4;
+/// Stream of the start pose drawn from an arena's `[start_region]` (environment seed).
+pub const START_POSE: u64 = 5;
 
 /// Purpose of a synthetic moth's parameters (index: the moth).
 pub const PURPOSE_MOTH: u64 = 0x6d6f_7468; // "moth"

@@ -239,9 +239,14 @@ pub struct Arena {
     pub field: Field,
     /// The odour source (`[source]`).
     pub source: Source,
-    /// One or more start poses (`[[start]]` tables); trials cycle through them.
+    /// One or more start poses (`[[start]]` tables); trials cycle through them (unless a
+    /// `start_region` is given, which replaces them for trials).
     #[serde(rename = "start")]
     pub starts: Vec<Pose2>,
+    /// A region each trial draws its start pose from (`[start_region]`), from its own seed;
+    /// none by default. With it, `[[start]]` is the nominal start (`drive`, figures).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_region: Option<StartRegion>,
     /// The fan flow (`[wind]`).
     pub wind: Wind,
     /// The valve schedule (`[emission]`).
@@ -357,6 +362,7 @@ impl Arena {
         self.source.validate()?;
         inside_field(&self.field, "source", "", self.source.x_m, self.source.y_m)?;
         self.validate_starts()?;
+        self.validate_start_region()?;
         self.wind.validate()?;
         self.emission.validate()?;
         self.validate_obstacles()?;
@@ -433,6 +439,64 @@ impl Arena {
         Ok(())
     }
 
+    /// The `[start_region]`, if any: finite numbers, non-negative extents, every corner inside
+    /// the field, and room outside the success circle and the obstacles (its centre not in
+    /// either).
+    fn validate_start_region(&self) -> Result<(), (String, String)> {
+        let Some(r) = &self.start_region else {
+            return Ok(());
+        };
+        for (name, v) in [
+            ("x_m", r.x_m),
+            ("y_m", r.y_m),
+            ("heading_rad", r.heading_rad),
+        ] {
+            finite(&format!("start_region.{name}"), v)?;
+        }
+        for (name, v) in [
+            ("along_m", r.along_m),
+            ("across_m", r.across_m),
+            ("heading_spread_rad", r.heading_spread_rad),
+        ] {
+            finite(&format!("start_region.{name}"), v)?;
+            if v < 0.0 {
+                return Err((
+                    format!("start_region.{name}"),
+                    format!("must not be negative, got {v}"),
+                ));
+            }
+        }
+        for (k, [x, y]) in r.corners(self.wind.direction_rad).into_iter().enumerate() {
+            inside_field(
+                &self.field,
+                "start_region",
+                &format!("its corner {k} "),
+                x,
+                y,
+            )?;
+        }
+        let d = (r.x_m - self.source.x_m).hypot(r.y_m - self.source.y_m);
+        if d <= self.success_radius_m {
+            return Err((
+                "start_region".into(),
+                format!(
+                    "its centre ({}, {}) lies within success_radius_m of the source",
+                    r.x_m, r.y_m
+                ),
+            ));
+        }
+        if let Some(k) = self.obstacles.iter().position(|o| o.contains(r.x_m, r.y_m)) {
+            return Err((
+                "start_region".into(),
+                format!(
+                    "its centre ({}, {}) lies inside obstacle[{k}]",
+                    r.x_m, r.y_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Cross-section check: no start pose within `success_radius_m` of the source.
     fn check_starts_away_from_source(&self) -> Result<(), (String, String)> {
         for (j, s) in self.starts.iter().enumerate() {
@@ -498,6 +562,12 @@ impl Arena {
                 heading_rad: p.heading_rad + angle_rad,
             };
         }
+        if let Some(r) = &mut out.start_region {
+            // Along and across the wind stay as they are: the wind turns with the region.
+            let (x, y) = rot(r.x_m, r.y_m);
+            (r.x_m, r.y_m) = (clean(x), clean(y));
+            r.heading_rad += angle_rad;
+        }
         for o in &mut out.obstacles {
             *o = o.rotated_about(ox, oy, angle_rad);
         }
@@ -542,6 +612,11 @@ impl Arena {
                 y_m: y,
                 heading_rad: p.heading_rad + angle_rad,
             };
+        }
+        if let Some(r) = &mut out.start_region {
+            let (x, y) = turn(r.x_m, r.y_m);
+            (r.x_m, r.y_m) = (x, y);
+            r.heading_rad += angle_rad;
         }
         for o in &mut out.obstacles {
             *o = o.turned_about(ox, oy, angle_rad);
@@ -643,3 +718,43 @@ fn outside_hint(f: &Field) -> String {
 
 #[cfg(test)]
 mod tests;
+
+/// A region each trial draws its start pose from (`[start_region]`): a rectangle centred at
+/// (`x_m`, `y_m`), `along_m` either side along the wind and `across_m` either side across it,
+/// the heading `heading_rad` plus or minus `heading_spread_rad`, all uniform. A pose inside the
+/// success circle or an obstacle is drawn again.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartRegion {
+    /// The centre's x, m.
+    pub x_m: f64,
+    /// The centre's y, m.
+    pub y_m: f64,
+    /// Half-extent along the wind, m.
+    pub along_m: f64,
+    /// Half-extent across the wind, m.
+    pub across_m: f64,
+    /// The heading at the centre of its range, rad.
+    pub heading_rad: f64,
+    /// Half-width of the heading's range, rad (0: always `heading_rad`).
+    #[serde(default)]
+    pub heading_spread_rad: f64,
+}
+
+impl StartRegion {
+    /// The world position of the point `along`, `across` (m) from the centre in the wind frame
+    /// of a fan blowing toward `wind_direction_rad`.
+    pub fn at(&self, wind_direction_rad: f64, along: f64, across: f64) -> [f64; 2] {
+        let (s, c) = wind_direction_rad.sin_cos();
+        [
+            self.x_m + c * along - s * across,
+            self.y_m + s * along + c * across,
+        ]
+    }
+
+    /// The region's four corners in the world frame.
+    pub fn corners(&self, wind_direction_rad: f64) -> [[f64; 2]; 4] {
+        let (a, b) = (self.along_m, self.across_m);
+        [(-a, -b), (a, -b), (a, b), (-a, b)].map(|(u, v)| self.at(wind_direction_rad, u, v))
+    }
+}

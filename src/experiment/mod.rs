@@ -514,10 +514,11 @@ impl Setup {
                 )?
             }
         };
-        Ok(TrialRun {
-            record: TrialRecord::new(index, start_index, seeds, &result, &self.inputs),
-            result,
-        })
+        let mut record = TrialRecord::new(index, start_index, seeds, &result, &self.inputs);
+        if self.arena.start_region.is_some() {
+            record.start = Some(result.start);
+        }
+        Ok(TrialRun { record, result })
     }
 }
 

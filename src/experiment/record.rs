@@ -19,6 +19,9 @@ pub struct TrialRecord {
     pub index: u64,
     /// Which of the arena's `[[start]]` poses it began from (`index` modulo their count).
     pub start_index: usize,
+    /// The start pose drawn from the arena's `[start_region]` (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<crate::motion::Pose2>,
     /// Environment and controller seeds, derived from (master seed, index) by
     /// [`crate::seeds::trial_seeds`].
     pub seeds: TrialSeeds,
@@ -65,6 +68,7 @@ impl TrialRecord {
         TrialRecord {
             index,
             start_index,
+            start: None,
             seeds,
             outcome: result.outcome,
             time_to_source_s: result.time_to_source_s,

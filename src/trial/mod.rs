@@ -114,6 +114,17 @@ pub enum TrialError {
         /// How many start poses the arena has.
         count: usize,
     },
+    /// No pose drawn from the arena's `[start_region]` was clear of the success circle, the
+    /// obstacles and the walls.
+    #[error(
+        "{arena}: none of {draws} poses drawn from [start_region] leaves room for the body (clear of the success circle, the obstacles and the walls): widen or move the region"
+    )]
+    NoRoomInStartRegion {
+        /// The arena, as [`Arena::display_origin`] names it.
+        arena: String,
+        /// How many poses were drawn.
+        draws: usize,
+    },
     /// [`TrialOptions::displacement_scale`] is not a finite positive number; holds it.
     #[error("the displacement scale must be a positive number, got {0}")]
     BadScale(f64),
@@ -228,7 +239,21 @@ fn run_validated(
 ) -> Result<TrialResult, TrialError> {
     let start = start_pose(arena, options)?;
     // Whether the robot fits at all comes before whether its clocks match.
-    let mut world = World::new(arena, robot, start)?;
+    let mut world = match &arena.start_region {
+        None => World::new(arena, robot, start)?,
+        Some(region) => {
+            let mut draws = StartDraws::new(arena, region, seeds);
+            loop {
+                let pose = draws.next(0.0)?;
+                match World::new(arena, robot, pose) {
+                    Ok(world) => break world,
+                    // The footprint overlaps a wall or an obstacle there: draw again.
+                    Err(WorldError::StartOverlaps { .. }) => continue,
+                    Err(e) => return Err(e.into()),
+                }
+            }
+        }
+    };
     let steps = &arena.steps;
     let sensor_params = robot.params.sensor.clone();
     if (sensor_params.sample_period_s - steps.sensor_s).abs() > 1e-9 {
@@ -340,7 +365,10 @@ fn run_point_validated(
         }
         Sensing::Field(field) => OdourChoice::Field(field),
     };
-    let start = start_pose(arena, options)?;
+    let mut start = start_pose(arena, options)?;
+    if let Some(region) = &arena.start_region {
+        start = StartDraws::new(arena, region, seeds).next(agent.body_radius_m)?;
+    }
     if let Some(k) = arena
         .obstacles
         .iter()
@@ -363,6 +391,59 @@ fn run_point_validated(
 enum OdourChoice<'a> {
     Live(Mics5524Params),
     Field(&'a dyn OdourField),
+}
+
+/// Start poses drawn uniformly from an arena's `[start_region]` from the trial's own stream
+/// ([`seeds::START_POSE`] of the environment seed), each drawn again while it lies inside the
+/// success circle or within a body's clearance of an obstacle, at most [`START_DRAWS`] times.
+struct StartDraws<'a> {
+    arena: &'a Arena,
+    region: &'a crate::arena::StartRegion,
+    rng: rand_chacha::ChaCha8Rng,
+    drawn: usize,
+}
+
+/// How many poses a trial may draw from its arena's start region before it gives up.
+pub const START_DRAWS: usize = 1000;
+
+impl<'a> StartDraws<'a> {
+    fn new(arena: &'a Arena, region: &'a crate::arena::StartRegion, seeds: TrialSeeds) -> Self {
+        StartDraws {
+            arena,
+            region,
+            rng: seeds::stream(seeds.environment, seeds::START_POSE),
+            drawn: 0,
+        }
+    }
+
+    /// The next pose clear of the success circle and, by `clearance_m`, of the obstacles.
+    fn next(&mut self, clearance_m: f64) -> Result<Pose2, TrialError> {
+        use rand::RngExt;
+        let (r, a) = (self.region, self.arena);
+        while self.drawn < START_DRAWS {
+            self.drawn += 1;
+            let along = r.along_m * self.rng.random_range(-1.0..=1.0);
+            let across = r.across_m * self.rng.random_range(-1.0..=1.0);
+            let turn = r.heading_spread_rad * self.rng.random_range(-1.0..=1.0);
+            let [x, y] = r.at(a.wind.direction_rad, along, across);
+            let clear = a.distance_to_source(x, y) > a.success_radius_m
+                && a.field.contains(x, y)
+                && a.obstacles
+                    .iter()
+                    .all(|o| o.signed_distance(x, y) >= clearance_m);
+            if clear {
+                return Ok(Pose2 {
+                    x_m: x,
+                    y_m: y,
+                    heading_rad: r.heading_rad + turn,
+                });
+            }
+        }
+        Err(TrialError::NoRoomInStartRegion {
+            arena: a.display_origin().display().to_string(),
+            draws: START_DRAWS,
+        })
+    }
 }
 
 /// The start pose `options` names, after checking the scale.

@@ -126,6 +126,7 @@ pub fn free_floor(half_size_m: f64, physics_s: f64) -> Arena {
             y_m: 0.0,
             heading_rad: 0.0,
         }],
+        start_region: None,
         wind: Wind {
             speed_mps: 0.0,
             direction_rad: 0.0,

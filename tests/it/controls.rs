@@ -158,3 +158,74 @@ fn off_the_wind_axis_the_blind_drive_passes_the_source_by() {
         assert!((r.start.y_m.abs() - 0.4).abs() < 1e-12);
     }
 }
+
+fn region_arena(dir: &std::path::Path, region: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join("arenas/robot-open.toml")).unwrap();
+    let path = dir.join("region.toml");
+    std::fs::write(&path, format!("{text}\n[start_region]\n{region}")).unwrap();
+    path
+}
+
+/// A start region gives each trial its own start pose, drawn from the trial's seed: inside
+/// the region, the same for every controller on the same seeds (so trials pair), the same on
+/// every run, recorded in the trial's row.
+#[test]
+fn a_start_region_draws_each_trials_pose_from_its_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = region_arena(
+        tmp.path(),
+        "x_m = 1.3\ny_m = 0.0\nalong_m = 0.15\nacross_m = 0.35\nheading_rad = 3.141592653589793\nheading_spread_rad = 0.3\n",
+    );
+    let blind = upwind(&path);
+    let gp = Setup::builder(&path)
+        .robot(&root().join("robots/mecanum.urdf"))
+        .controller(ControllerKind::Gp)
+        .build()
+        .unwrap();
+    let mut ys = Vec::new();
+    for index in 0..8 {
+        let a = blind.run(4, index, false).unwrap();
+        let b = gp.run(4, index, false).unwrap();
+        let s = a.result.start;
+        assert_eq!(
+            s, b.result.start,
+            "trial {index}: the same seeds, the same start"
+        );
+        assert_eq!(a.record.start, Some(s));
+        assert!(
+            (s.x_m - 1.3).abs() <= 0.15 + 1e-12 && s.y_m.abs() <= 0.35 + 1e-12,
+            "{s:?}"
+        );
+        assert!(
+            (s.heading_rad - std::f64::consts::PI).abs() <= 0.3 + 1e-12,
+            "{s:?}"
+        );
+        assert_eq!(blind.run(4, index, false).unwrap().result.start, s);
+        ys.push(s.y_m);
+    }
+    let spread = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - ys.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(spread > 0.2, "{ys:?}");
+    // An arena without a region records no drawn start.
+    let fixed = upwind(&root().join("arenas/robot-open.toml"))
+        .run(4, 0, false)
+        .unwrap();
+    assert_eq!(fixed.record.start, None);
+    assert!(
+        !serde_json::to_string(&fixed.record)
+            .unwrap()
+            .contains("\"start\"")
+    );
+}
+
+/// A region that reaches outside the field is refused at load, naming the corner.
+#[test]
+fn a_start_region_outside_the_field_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = region_arena(
+        tmp.path(),
+        "x_m = 1.3\ny_m = 0.0\nalong_m = 0.5\nacross_m = 0.35\nheading_rad = 3.14\n",
+    );
+    let e = Arena::load(&path).unwrap_err().to_string();
+    assert!(e.contains("start_region") && e.contains("corner"), "{e}");
+}
