@@ -10,7 +10,10 @@
 //! successes = 9
 //! trials = 20
 //! times_to_source_s = [41.0, 63.5] # optional: the successes' times, s
+//! trajectories = "real/gp"         # optional: a folder of CSVs t_s,x_m,y_m, one per real trial
 //! ```
+//!
+//! `view` draws the real trajectories over the simulated ones.
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -46,6 +49,14 @@ pub struct ReferenceEntry {
     /// The successes' times to source, s (optional; at most `successes` of them).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub times_to_source_s: Vec<f64>,
+    /// A folder of the real trials' trajectories (optional, relative to the reference file):
+    /// one CSV per trial, `t_s,x_m,y_m` in the arena's world frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectories: Option<String>,
+    /// The real trajectories' points, m, per trial ([x, y] in the world frame): read from
+    /// `trajectories` at load, or given inline.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub paths_m: Vec<Vec<[f64; 2]>>,
 }
 
 impl ReferenceEntry {
@@ -117,6 +128,8 @@ impl Reference {
             successes,
             trials: 20,
             times_to_source_s: Vec::new(),
+            trajectories: None,
+            paths_m: Vec::new(),
         };
         Reference {
             name: "the paper's real robot".into(),
@@ -136,10 +149,11 @@ impl Reference {
             path: path.to_path_buf(),
             cause,
         })?;
-        let reference: Reference = toml::from_str(&text).map_err(|e| ReferenceError::Format {
-            path: path.to_path_buf(),
-            problem: crate::util::shorten_lines(&e.to_string()),
-        })?;
+        let mut reference: Reference =
+            toml::from_str(&text).map_err(|e| ReferenceError::Format {
+                path: path.to_path_buf(),
+                problem: crate::util::shorten_lines(&e.to_string()),
+            })?;
         let bad = |controller: &str, problem: String| ReferenceError::Field {
             path: path.to_path_buf(),
             controller: controller.to_string(),
@@ -189,6 +203,29 @@ impl Reference {
                 ));
             }
         }
+        let base = path.parent().unwrap_or(Path::new("."));
+        for c in &mut reference.controllers {
+            if let Some(dir) = &c.trajectories {
+                let dir = base.join(dir);
+                c.paths_m = read_trajectories(&dir).map_err(|problem| ReferenceError::Field {
+                    path: path.to_path_buf(),
+                    controller: c.name.clone(),
+                    problem: format!("trajectories {}: {problem}", dir.display()),
+                })?;
+            }
+            if let Some(bad) = c
+                .paths_m
+                .iter()
+                .flatten()
+                .find(|p| !p.iter().all(|v| v.is_finite()))
+            {
+                return Err(bad_path(
+                    path,
+                    &c.name,
+                    format!("a trajectory point {bad:?} is not finite"),
+                ));
+            }
+        }
         Ok(reference)
     }
 
@@ -196,6 +233,79 @@ impl Reference {
     pub fn entry(&self, name: &str) -> Option<&ReferenceEntry> {
         self.controllers.iter().find(|c| c.name == name)
     }
+}
+
+fn bad_path(path: &Path, controller: &str, problem: String) -> ReferenceError {
+    ReferenceError::Field {
+        path: path.to_path_buf(),
+        controller: controller.to_string(),
+        problem,
+    }
+}
+
+/// At most this many real trajectories per controller, and points per trajectory.
+const MAX_TRAJECTORIES: usize = 1000;
+const MAX_POINTS: usize = 100_000;
+
+/// Every `*.csv` of `dir`, in name order: a header `t_s,x_m,y_m` (more columns allowed after
+/// them), then one row per sample; the (x, y) points, m.
+fn read_trajectories(dir: &Path) -> Result<Vec<Vec<[f64; 2]>>, String> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| e.to_string())?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err("holds no .csv file".into());
+    }
+    if files.len() > MAX_TRAJECTORIES {
+        return Err(format!(
+            "{} files, more than {MAX_TRAJECTORIES}",
+            files.len()
+        ));
+    }
+    let mut out = Vec::new();
+    for file in files {
+        let name = file.display().to_string();
+        let text = crate::util::read_input(&file).map_err(|e| format!("{name}: {e}"))?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines
+            .next()
+            .unwrap_or("")
+            .split(',')
+            .map(str::trim)
+            .collect();
+        if header.get(..3) != Some(&["t_s", "x_m", "y_m"][..]) {
+            return Err(format!("{name}: line 1 must begin t_s,x_m,y_m"));
+        }
+        let mut points = Vec::new();
+        for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |i: usize| -> Result<f64, String> {
+                f.get(i)
+                    .and_then(|v| v.trim().parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        format!(
+                            "{name}: line {}: column {} is not a finite number",
+                            k + 2,
+                            i + 1
+                        )
+                    })
+            };
+            num(0)?;
+            points.push([num(1)?, num(2)?]);
+            if points.len() > MAX_POINTS {
+                return Err(format!("{name}: more than {MAX_POINTS} rows"));
+            }
+        }
+        if points.len() < 2 {
+            return Err(format!("{name}: fewer than 2 rows"));
+        }
+        out.push(points);
+    }
+    Ok(out)
 }
 
 /// True when `arena` is the paper's set-up: the shipped `robot-open`'s field, source, starts,

@@ -14,6 +14,16 @@
     }
     return { xs: xs, ys: ys };
   });
+  // Real trajectories (a rehearsal's reference), decoded the same way.
+  const real = (D.real || []).map(function (p) {
+    const xs = [], ys = [];
+    let x = 0, y = 0;
+    for (let j = 0; j + 1 < p.length; j += 2) {
+      x += p[j]; y += p[j + 1];
+      xs.push(x / 1000); ys.push(y / 1000);
+    }
+    return { xs: xs, ys: ys };
+  });
   const shown = {};
   const outcomes = Object.keys(S.outcomes);
   outcomes.forEach(function (o) { shown[o] = true; });
@@ -52,6 +62,14 @@
     label.appendChild(document.createTextNode(o + " (" + S.outcomes[o] + ")"));
     filters.appendChild(label);
   });
+  if (real.length) {
+    const label = el("label");
+    label.appendChild(el("span", { class: "swatch", style: "background:#000" }));
+    label.appendChild(document.createTextNode(real.length + " real trajectories, dashed (" +
+      D.real_label + ")"));
+    label.id = "real-legend";
+    filters.appendChild(label);
+  }
 
   function strokePath(c, p) {
     c.beginPath();
@@ -72,6 +90,13 @@
       strokePath(c, paths[k]);
     });
     c.globalAlpha = 1;
+    if (real.length) {
+      c.lineWidth = 2;
+      c.strokeStyle = "#000";
+      c.setLineDash([6, 4]);
+      real.forEach(function (p) { strokePath(c, p); });
+      c.setLineDash([]);
+    }
     if (picked >= 0) {
       c.lineWidth = 3;
       c.strokeStyle = "#000";

@@ -270,6 +270,44 @@ struct BatchData<'a> {
     trials: Vec<BatchTrial>,
     notes: &'a [String],
     dir: String,
+    /// Real trajectories to draw over the simulated ones (a rehearsal's reference for this
+    /// batch), each as [`BatchTrial::p`] encodes a path.
+    real: Vec<Vec<i32>>,
+    /// What the real trajectories are (the reference's name).
+    real_label: Option<String>,
+}
+
+/// The real trajectories a rehearsal's reference gives for the batch in `dir` (a batch
+/// directory inside a rehearsal directory), path-encoded, with the reference's name.
+fn real_paths(dir: &Path) -> (Vec<Vec<i32>>, Option<String>) {
+    let (Some(parent), Some(name)) = (dir.parent(), dir.file_name()) else {
+        return (Vec::new(), None);
+    };
+    let file = parent.join(crate::experiment::rehearse::REFERENCE_FILE);
+    let Ok(text) = std::fs::read_to_string(&file) else {
+        return (Vec::new(), None);
+    };
+    let Ok(Some(reference)) =
+        serde_json::from_str::<Option<crate::experiment::reference::Reference>>(&text)
+    else {
+        return (Vec::new(), None);
+    };
+    let Some(entry) = reference.entry(&name.to_string_lossy()) else {
+        return (Vec::new(), None);
+    };
+    if entry.paths_m.is_empty() {
+        return (Vec::new(), None);
+    }
+    let paths = entry
+        .paths_m
+        .iter()
+        .map(|p| {
+            let xs: Vec<i32> = p.iter().map(|q| (q[0] * 1e3).round() as i32).collect();
+            let ys: Vec<i32> = p.iter().map(|q| (q[1] * 1e3).round() as i32).collect();
+            path_deltas(&xs, &ys)
+        })
+        .collect();
+    (paths, Some(reference.name.clone()))
 }
 
 fn path_deltas(xs: &[i32], ys: &[i32]) -> Vec<i32> {
@@ -420,6 +458,8 @@ fn write_batch_view(
         trials,
         notes: &notes,
         dir: dir.display().to_string(),
+        real: real_paths(dir).0,
+        real_label: real_paths(dir).1,
     };
     write_result(out, page::batch_page(&data).as_bytes())?;
     Ok(ViewReport {

@@ -93,6 +93,8 @@ fn a_rehearsal_or_tunnel_page_marks_the_papers_figure_and_a_sweep_none() {
             successes: 3,
             trials: 10,
             times_to_source_s: vec![],
+            trajectories: None,
+            paths_m: vec![],
         }],
     };
     std::fs::write(&file, serde_json::to_string(&Some(lab)).unwrap()).unwrap();

@@ -742,3 +742,67 @@ fn rehearse_in_the_wind_tunnel_names_the_walls() {
     );
     assert!(!out.exists());
 }
+
+/// A reference's real trajectories (a folder of t_s,x_m,y_m CSVs beside the reference file)
+/// are kept with the rehearsal and drawn by `view` over the batch's simulated paths.
+#[test]
+fn view_draws_a_references_real_trajectories_over_the_batch() {
+    let tmp = tempfile::tempdir().unwrap();
+    let real = tmp.path().join("real/gp");
+    std::fs::create_dir_all(&real).unwrap();
+    for (k, y) in [0.0, 0.1].into_iter().enumerate() {
+        let rows: String = (0..20)
+            .map(|i| format!("{},{},{y}\n", i as f64 * 0.5, 1.5 - 0.06 * i as f64))
+            .collect();
+        std::fs::write(
+            real.join(format!("trial{k}.csv")),
+            format!("t_s,x_m,y_m\n{rows}"),
+        )
+        .unwrap();
+    }
+    let reference = tmp.path().join("ours.toml");
+    std::fs::write(
+        &reference,
+        "name = \"our lab\"\n[[controller]]\nname = \"gp\"\nsuccesses = 2\ntrials = 2\ntrajectories = \"real/gp\"\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("r");
+    let o = run(&[
+        "rehearse",
+        "--trials",
+        "2",
+        "--controls=false",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["view", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Whichever file the gp batch's page is, its data carries the two real paths.
+    let mut found = false;
+    for e in walk(&out) {
+        if e.extension().is_some_and(|x| x == "html") {
+            let text = std::fs::read_to_string(&e).unwrap();
+            if text.contains("\"real_label\":\"our lab\"") {
+                assert!(text.contains("\"real\":[[1500,0,"), "{}", e.display());
+                found = true;
+            }
+        }
+    }
+    assert!(found, "no page carries the real trajectories");
+}
+
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
