@@ -490,11 +490,37 @@ struct FieldFile {
     y_max_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     angle_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "vertices_of_two"
+    )]
     polygon_m: Option<Vec<[f64; 2]>>,
     boundary: Boundary,
     #[serde(default = "default_wall_thickness")]
     wall_thickness_m: f64,
+}
+
+/// `polygon_m` as written: each vertex exactly two numbers (a vertex of four is refused, not
+/// cut to its first two).
+fn vertices_of_two<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<Vec<[f64; 2]>>, D::Error> {
+    let raw: Option<Vec<Vec<f64>>> = Option::deserialize(d)?;
+    raw.map(|vertices| {
+        vertices
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| match v[..] {
+                [x, y] => Ok([x, y]),
+                _ => Err(serde::de::Error::custom(format!(
+                    "polygon_m[{i}] has {} numbers; a vertex is [x, y] in metres",
+                    v.len()
+                ))),
+            })
+            .collect()
+    })
+    .transpose()
 }
 
 fn default_wall_thickness() -> f64 {
