@@ -586,7 +586,52 @@ impl SweepPlan {
                 setups.push((setup, value.cloned(), point_dir));
             }
         }
+        self.check_param_reaches_the_simulation(&setups)?;
         Ok(setups)
+    }
+
+    /// Refuses a swept key whose values load to the same simulated arena and body at the same
+    /// scale (`robot.urdf`, which each copy pins to the original URDF; `arena.name`): its
+    /// points would run identical trials under different names.
+    fn check_param_reaches_the_simulation(
+        &self,
+        setups: &[(Setup, Option<String>, PathBuf)],
+    ) -> Result<(), SweepError> {
+        let Some(param) = &self.spec.param else {
+            return Ok(());
+        };
+        let simulated = |s: &Setup| {
+            let mut arena = (*s.arena).clone();
+            arena.name.clear();
+            arena.description.clear();
+            arena.origin = None;
+            let robot = s.robot().map(|r| {
+                let mut params = r.params.clone();
+                params.urdf = None;
+                (params, r.geometry.clone())
+            });
+            (arena, robot)
+        };
+        for (i, (a, va, _)) in setups.iter().enumerate() {
+            for (b, vb, _) in &setups[i + 1..] {
+                if a.displacement_scale == b.displacement_scale && simulated(a) == simulated(b) {
+                    let path = match param.key.strip_prefix("robot.") {
+                        Some(_) => self.spec.robot.clone(),
+                        None => self.spec.arena.clone(),
+                    };
+                    return Err(SweepError::Param {
+                        path,
+                        problem: format!(
+                            "`--param {}`: the values {} and {} load to the same simulated arena and robot, so their points would run identical trials; sweep a key that reaches the simulation",
+                            param.key,
+                            va.as_deref().unwrap_or(""),
+                            vb.as_deref().unwrap_or("")
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `sweep.svg`: the success rate against the scale, one line per value of the parameter;

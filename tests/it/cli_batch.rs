@@ -806,3 +806,37 @@ fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     }
     out
 }
+
+/// A swept key that reaches nothing simulated (the robot file's `urdf`, which every point's
+/// copy pins to the original; an arena's `description`) is refused before any trial: its
+/// points would run identical trials under two names.
+#[test]
+fn a_sweep_key_that_changes_nothing_simulated_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (param, file) in [
+        ("robot.urdf=a.urdf,b.urdf", "mecanum"),
+        ("arena.description=one,two", "robot-open.toml"),
+    ] {
+        let out = tmp.path().join(param.split('=').next().unwrap());
+        let o = run(&[
+            "sweep",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "pmoth",
+            "--param",
+            param,
+            "--trials",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{param}");
+        let err = stderr(&o);
+        assert!(
+            err.contains("identical trials") && err.contains(file),
+            "{err}"
+        );
+        assert!(!out.join("sweep.csv").exists());
+    }
+}
