@@ -113,6 +113,36 @@ pub enum DatasetError {
         /// The value on the line before.
         previous: f64,
     },
+    /// The clock of a recording or an array record starts too late to be a time from the
+    /// start of the record (a Unix time, say): the replayed odour would freeze at its first
+    /// frame.
+    #[error("{}: line {line}, column `t_s`: the clock starts at {value} s; a record's t_s counts seconds from its start (0 up to a day): subtract the first time from every row", path.display())]
+    TimeOrigin {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the first row.
+        line: u64,
+        /// The first time, s.
+        value: f64,
+    },
+    /// Two successive rows lie further apart in time than a camera or DAQ ever samples.
+    #[error("{}: line {line}, column `t_s`: {step} s after the row before (at most {max} s between rows: a gap in the record, or a time in another unit)", path.display())]
+    TimeStep {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// The step to this row, s.
+        step: f64,
+        /// The largest step accepted, s.
+        max: f64,
+    },
+    /// An array record (or a recording) with a header but no rows.
+    #[error("{}: no rows after the header: the record holds no frames", path.display())]
+    NoRows {
+        /// The file.
+        path: PathBuf,
+    },
     /// Too few frames for the four-step inputs of appendix B.
     #[error("{}: {frames} frames: at least {min} are needed", path.display())]
     TooShort {

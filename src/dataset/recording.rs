@@ -345,6 +345,27 @@ fn parse_rows(
             expected: "a whole number",
         })?;
         let t = num(base[1])?;
+        // An array record is replayed on the trial's clock: its own must start near 0 and
+        // step like a sampler's.
+        let array = matches!(layout, Layout::Array);
+        if array && last.is_none() && !(0.0..MAX_TIME_ORIGIN_S).contains(&t) {
+            return Err(DatasetError::TimeOrigin {
+                path: path.to_path_buf(),
+                line,
+                value: t,
+            });
+        }
+        if let Some((_, pt)) = last
+            && array
+            && t - pt > MAX_TIME_STEP_S
+        {
+            return Err(DatasetError::TimeStep {
+                path: path.to_path_buf(),
+                line,
+                step: t - pt,
+                max: MAX_TIME_STEP_S,
+            });
+        }
         if let Some((pf, pt)) = last {
             if frame <= pf {
                 return Err(DatasetError::NotMonotonic {
@@ -375,8 +396,21 @@ fn parse_rows(
         last = Some((frame, t));
         row(frame, t, pose, &row_volts);
     }
+    if last.is_none() && matches!(layout, Layout::Array) {
+        return Err(DatasetError::NoRows {
+            path: path.to_path_buf(),
+        });
+    }
     Ok(())
 }
+
+/// The latest first time a record's clock may start at, s: a day. A record's `t_s` counts from
+/// its start; a Unix time (about 1.7e9 s) is refused.
+pub const MAX_TIME_ORIGIN_S: f64 = 86_400.0;
+
+/// The largest step between two rows of a record, s: no camera or DAQ of a plume experiment
+/// samples less often than every 10 s.
+pub const MAX_TIME_STEP_S: f64 = 10.0;
 
 /// What the array alone recorded: its sensors' voltages at every camera frame, without a moth
 /// (the odour record that the paper's simulation experiment replays, section 5.1).
