@@ -629,3 +629,42 @@ fn view_runs_a_lockstep_program_again_for_the_paths() {
     assert!(said.contains("2 trials re-simulated"), "{said}");
     assert!(!said.contains("cannot re-simulate"), "{said}");
 }
+
+/// What a program starts ends with it: a child it spawned (here `sleep`, noted in a file)
+/// is gone when its trial ends, whether the program failed or finished well.
+#[test]
+fn a_programs_own_children_do_not_outlive_its_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, then) in [
+        ("fails", "    sys.exit(3)"),
+        (
+            "finishes",
+            "    print(json.dumps({'type': 'command', 'frame': 'body', 'velocity': {'vx_mps': 0.0, 'vy_mps': 0.0}}), flush=True)",
+        ),
+    ] {
+        let kids = tmp.path().join(format!("{name}.kids"));
+        let spawn = format!(
+            "import subprocess\nkid = subprocess.Popen(['sleep', '300'])\nwith open({kids:?}, 'a') as f:\n    f.write(f'{{kid.pid}}\\n')\n"
+        );
+        let exec = bad_program(tmp.path(), name, then);
+        // Start the child first thing, before the program's loop.
+        let script = tmp.path().join(format!("{name}.py"));
+        let text = std::fs::read_to_string(&script).unwrap();
+        std::fs::write(&script, format!("{spawn}{text}")).unwrap();
+        let dir = tmp.path().join(name);
+        let o = batch(&dir, &exec, "2", &["--jobs", "1", "--reply-timeout", "0.5"]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        // Give the kernel a moment to reap the orphans.
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let kids_text = read(&kids);
+        assert!(!kids_text.trim().is_empty(), "{name}");
+        for pid in kids_text.lines() {
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+            // Gone, or at most a zombie waiting for init.
+            assert!(
+                stat.is_empty() || stat.split_whitespace().nth(2) == Some("Z"),
+                "{name}: child {pid} outlived its trial: {stat}"
+            );
+        }
+    }
+}

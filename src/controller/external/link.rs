@@ -11,6 +11,7 @@ use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
 use std::os::fd::AsFd;
+use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -199,8 +200,10 @@ impl Link {
     /// A one-line reason when the command cannot be split or started.
     pub fn spawn(command: &str) -> Result<Link, String> {
         let words = split_command(command)?;
+        // Its own process group, so whatever it starts ends with it (see `end_group`).
         let mut child = Command::new(&words[0])
             .args(&words[1..])
+            .process_group(0)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -363,13 +366,17 @@ impl Link {
             let t0 = Instant::now();
             loop {
                 match child.try_wait() {
-                    Ok(Some(_)) => return,
+                    Ok(Some(_)) => {
+                        end_group(&child);
+                        return;
+                    }
                     Ok(None) if t0.elapsed() < EXIT_GRACE => {
                         std::thread::sleep(Duration::from_millis(2));
                     }
                     _ => break,
                 }
             }
+            end_group(&child);
             let _ = child.kill();
             let _ = child.wait();
         }
@@ -379,10 +386,21 @@ impl Link {
     pub fn kill(&mut self) {
         self.out = None;
         if let Some(mut child) = self.child.take() {
+            end_group(&child);
             let _ = child.kill();
             let _ = child.wait();
         }
     }
+}
+
+/// Kills what is left of the program's process group: the children it started (a shell's
+/// pipeline, a worker pool), which would otherwise outlive the trial and the batch. The group
+/// id is the program's pid (spawned with `process_group(0)`); a group already gone is fine.
+fn end_group(child: &std::process::Child) {
+    let _ = rustix::process::kill_process_group(
+        rustix::process::Pid::from_child(child),
+        rustix::process::Signal::KILL,
+    );
 }
 
 impl Drop for Link {
