@@ -194,3 +194,34 @@ fn an_out_that_is_a_device_a_fifo_or_a_symlink_to_one_is_refused_and_left_untouc
             .is_char_device()
     );
 }
+
+/// An argument that is not UTF-8 is refused before anything runs, naming it: every path and
+/// name given is recorded as text in the outputs, where it would become something else.
+#[test]
+fn an_argument_that_is_not_utf8_is_refused_by_its_position() {
+    use std::os::unix::ffi::OsStrExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut out = tmp.path().as_os_str().to_owned();
+    out.push(std::ffi::OsStr::from_bytes(b"/batch\xff"));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args([
+            "batch",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "pmoth",
+        ])
+        .args(["--trials", "1", "--out"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: argument 9") && err.contains("not valid UTF-8"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
+}
