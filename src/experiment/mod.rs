@@ -98,6 +98,16 @@ pub enum SetupError {
     /// The model file could not be read, is invalid, or its fast variance could not be prepared.
     #[error(transparent)]
     Model(#[from] crate::gp::GpError),
+    /// The model loaded, but the fast variance the trials use could not be prepared from it
+    /// (its kernel matrix's eigen-decomposition failed, say).
+    #[error("{}: cannot prepare the model for trials", path.display())]
+    ModelPreparation {
+        /// The model file.
+        path: PathBuf,
+        /// What failed.
+        #[source]
+        source: crate::gp::GpError,
+    },
     /// The model's input dimension differs from the number of sensor samples per control period.
     #[error(
         "{}: the model takes {found} inputs, but the robot gives its controller {expected} sensor samples per control period (steps.control_s / steps.sensor_s in the arena): it does not match the robot's sensor",
@@ -750,7 +760,12 @@ fn load_model(
             // eigendecomposition's bits depend on how many parts faer splits it into, so that
             // number is fixed (FAST_VARIANCE_PARTS), not the pool's size (`--jobs`): every GP
             // trial is then the same for any number of threads.
-            model.prepare_fast_variance(1e-3, faer::Par::rayon(FAST_VARIANCE_PARTS))?;
+            model
+                .prepare_fast_variance(1e-3, faer::Par::rayon(FAST_VARIANCE_PARTS))
+                .map_err(|e| SetupError::ModelPreparation {
+                    path: path.to_path_buf(),
+                    source: e,
+                })?;
             Ok((Arc::new(model), hash(path)?))
         }
     }
