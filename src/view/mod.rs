@@ -401,7 +401,27 @@ fn write_batch_view(
             let recorded = dir.join(REPLAYS_DIR).join(replay_file_name(row.index));
             let wants_page = chosen.contains(&row.index);
             let (replay, resim) = if recorded.is_file() {
-                (Some(read_replay(&recorded)?), false)
+                let replay = read_replay(&recorded)?;
+                // A recorded replay must be of this row's trial, ending as the row says.
+                let t = &replay.trial;
+                if t.index != row.index
+                    || t.outcome != row.outcome.as_str()
+                    || t.end_time_s != row.end_time_s
+                {
+                    return Err(ViewError::Bad {
+                        path: recorded.clone(),
+                        problem: format!(
+                            "the replay is of trial {} ending {} at {} s, but the batch's row {} says {} at {} s; record the batch again (`batch ... --record`)",
+                            t.index,
+                            t.outcome,
+                            t.end_time_s,
+                            row.index,
+                            row.outcome.as_str(),
+                            row.end_time_s
+                        ),
+                    });
+                }
+                (Some(replay), false)
             } else if let Some(setup) = &setup {
                 if wants_page {
                     let (run, replay) = record_trial(setup, master, row.index)?;

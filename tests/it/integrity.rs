@@ -183,3 +183,44 @@ fn run_and_batch_refuse_an_out_that_holds_another_run_or_experiment() {
     assert_refused(&o, &["r", "a run"]);
     assert_eq!(snapshot(&t.join("r")), before);
 }
+
+/// A recorded replay that is not the trial its row describes (two replays swapped) is refused
+/// by `view`, naming the replay file, rather than drawn under the wrong row.
+#[test]
+fn view_refuses_a_recorded_replay_that_disagrees_with_its_row() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tmp.path().join("b");
+    let o = bin(
+        &[
+            "batch",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "pmoth",
+            "--trials",
+            "2",
+            "--record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        root,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let replays = out.join("replays");
+    let (a, b) = (
+        replays.join("trial-000000.json"),
+        replays.join("trial-000001.json"),
+    );
+    let tmp_file = replays.join("swap");
+    std::fs::rename(&a, &tmp_file).unwrap();
+    std::fs::rename(&b, &a).unwrap();
+    std::fs::rename(&tmp_file, &b).unwrap();
+    let o = bin(&["view", out.to_str().unwrap()], root);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("trial-00000") && err.contains("the replay is of trial"),
+        "{err}"
+    );
+}
