@@ -646,19 +646,7 @@ impl SweepPlan {
         let against_param = spec.scales.len() <= 1 && key.is_some() && numeric_param;
         let mut series: Vec<RateSeries> = Vec::new();
         for p in &sweep.points {
-            let (x, label) = if against_param {
-                let v: f64 = p.value.as_deref().unwrap_or("0").parse().unwrap_or(0.0);
-                (v, format!("scale {}", p.scale))
-            } else {
-                (
-                    p.scale,
-                    p.value
-                        .as_ref()
-                        .map_or(spec.controller.as_str().to_string(), |v| {
-                            format!("{} = {v}", key.unwrap_or(""))
-                        }),
-                )
-            };
+            let (x, label) = self.position(p, against_param);
             let pt = (
                 x,
                 p.summary.rate,
