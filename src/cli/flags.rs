@@ -135,8 +135,13 @@ pub struct TunnelArgs {
     /// Train K models through the paper's pipeline (dataset synth + train in
     /// arenas/tunnel-open.toml, seeds derived from --seed) and run every cell with each: the
     /// table gives the median, quartiles and range over the draws (instead of --model).
-    #[arg(long, value_name = "K", conflicts_with_all = ["model", "shard", "merge"])]
+    #[arg(long, value_name = "K", conflicts_with_all = ["model", "shard", "merge", "models"])]
     pub training_draws: Option<usize>,
+    /// Run every cell with each model of this folder (every *.json, in name order: your own
+    /// training runs, or resamples of real recordings) instead of --model; the table gives the
+    /// median, quartiles and range over them, as with --training-draws.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["model", "shard", "merge"])]
+    pub models: Option<PathBuf>,
     /// With --training-draws: each draw's rows enter with their mirror images (the default);
     /// `--mirror=false` is the paper's literal procedure.
     #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
@@ -431,8 +436,12 @@ pub struct RehearseArgs {
     /// Train K models through the paper's pipeline (dataset synth + train in
     /// arenas/tunnel-open.toml, seeds derived from --seed) and rehearse with each: the table
     /// gives every controller's median, quartiles and range over the draws (instead of --model).
-    #[arg(long, value_name = "K", conflicts_with = "model")]
+    #[arg(long, value_name = "K", conflicts_with_all = ["model", "models"])]
     pub training_draws: Option<usize>,
+    /// Rehearse with each model of this folder (every *.json, in name order) instead of
+    /// --model: the table gives every controller's median, quartiles and range over them.
+    #[arg(long, value_name = "DIR", conflicts_with = "model")]
+    pub models: Option<PathBuf>,
     /// With --training-draws: each draw's rows enter with their mirror images (the default);
     /// `--mirror=false` is the paper's literal procedure.
     #[arg(long, default_value_t = DEFAULT_MIRROR, num_args = 0..=1, default_missing_value = "true",
@@ -443,7 +452,7 @@ pub struct RehearseArgs {
     /// (`--out/gp-no-odour`), so the table shows how much of each rate the odour earns.
     /// `--controls=false` runs the contenders only; not with --training-draws.
     #[arg(long, default_value_t = true, num_args = 0..=1, default_missing_value = "true",
-          action = clap::ArgAction::Set, value_name = "BOOL", conflicts_with = "training_draws")]
+          action = clap::ArgAction::Set, value_name = "BOOL", conflicts_with_all = ["training_draws", "models"])]
     pub controls: bool,
     /// Your real trials to hold the simulated rates against (TOML: `name`, then per controller
     /// `[[controller]]` with `name`, `successes`, `trials`, optional `times_to_source_s`; see

@@ -39,11 +39,36 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         jobs: b.jobs,
         out: args.out.clone(),
         external,
-        controls: args.controls && args.training_draws.is_none(),
+        controls: args.controls && args.training_draws.is_none() && args.models.is_none(),
         reference: args.reference.clone(),
     };
     if let Some(k) = args.training_draws {
-        return run_draws(spec, k, args.mirror, stop);
+        let mut base = cpt_arena::dataset::SynthOptions::default();
+        base.build.mirror = args.mirror;
+        let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
+        let draws = cpt_arena::experiment::draws::make_draws(
+            std::path::Path::new("arenas/tunnel-open.toml"),
+            &spec.out.join("draws"),
+            spec.master_seed,
+            k,
+            &base,
+            &mut bar,
+        )?;
+        let what = if args.mirror {
+            "training draws (mirrored rows)"
+        } else {
+            "training draws (literal rows)"
+        };
+        return run_draws(spec, draws, what, stop);
+    }
+    if let Some(dir) = &args.models {
+        let draws = cpt_arena::experiment::draws::draws_from_models(
+            dir,
+            &spec.out.join("draws"),
+            spec.master_seed,
+        )?;
+        let what = format!("models of {}", dir.display());
+        return run_draws(spec, draws, &what, stop);
     }
     let plan = RehearsalPlan::new(spec)?.with_interrupt(stop.clone());
     warn(plan.warning());
@@ -227,23 +252,12 @@ fn print_controls(rehearsal: &cpt_arena::experiment::rehearse::Rehearsal) -> any
 /// sets; prints every controller's spread over the draws and writes `table.csv`, `summary.json`.
 fn run_draws(
     spec: RehearsalSpec,
-    count: usize,
-    mirror: bool,
+    draws: Vec<cpt_arena::experiment::draws::Draw>,
+    what: &str,
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> anyhow::Result<ExitCode> {
-    use cpt_arena::experiment::draws::{RehearsalDrawsError, make_draws, run_rehearsal_draws};
-    let mut base = cpt_arena::dataset::SynthOptions::default();
-    base.build.mirror = mirror;
+    use cpt_arena::experiment::draws::{RehearsalDrawsError, run_rehearsal_draws};
     let out = spec.out.clone();
-    let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
-    let draws = make_draws(
-        std::path::Path::new("arenas/tunnel-open.toml"),
-        &out.join("draws"),
-        spec.master_seed,
-        count,
-        &base,
-        &mut bar,
-    )?;
     let (result, rehearsals) =
         match run_rehearsal_draws(&spec, draws, &out, stop, &mut BatchBar::default()) {
             Ok(r) => r,
@@ -254,13 +268,9 @@ fn run_draws(
         };
     let name = rehearsals.first().map_or("", |r| r.arena_name.as_str());
     outln!(
-        "Rehearsal over {} training draws ({}): {}, {} trials per controller and draw, master seed {}",
+        "Rehearsal over {} {}: {}, {} trials per controller and draw, master seed {}",
         result.draws.len(),
-        if mirror {
-            "mirrored rows"
-        } else {
-            "literal rows"
-        },
+        what,
         name,
         result.trials,
         result.master_seed

@@ -67,7 +67,34 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         out: args.out.clone(),
     })?;
     if let Some(k) = args.training_draws {
-        return run_draws(plan, k, args.mirror, &args.out);
+        let spec = plan.spec().clone();
+        let mut base = SynthOptions::default();
+        base.build.mirror = args.mirror;
+        let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
+        let draws = make_draws(
+            std::path::Path::new(TRAINING_ARENA),
+            &args.out.join("draws"),
+            spec.master_seed,
+            k,
+            &base,
+            &mut bar,
+        )?;
+        let what = if args.mirror {
+            "training draws (mirrored rows)"
+        } else {
+            "training draws (literal rows)"
+        };
+        return run_draws(plan, draws, what, &args.out);
+    }
+    if let Some(dir) = &args.models {
+        let spec = plan.spec().clone();
+        let draws = cpt_arena::experiment::draws::draws_from_models(
+            dir,
+            &args.out.join("draws"),
+            spec.master_seed,
+        )?;
+        let what = format!("models of {}", dir.display());
+        return run_draws(plan, draws, &what, &args.out);
     }
     if !args.merge.is_empty() {
         if args.shard.is_some() {
@@ -149,22 +176,11 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
 /// each; prints the table over the draws and writes `table.csv`, `summary.json`, `tunnel.svg`.
 fn run_draws(
     plan: TunnelPlan,
-    count: usize,
-    mirror: bool,
+    draws: Vec<cpt_arena::experiment::draws::Draw>,
+    what: &str,
     out: &std::path::Path,
 ) -> anyhow::Result<ExitCode> {
-    let mut base = SynthOptions::default();
-    base.build.mirror = mirror;
     let spec = plan.spec().clone();
-    let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
-    let draws = make_draws(
-        std::path::Path::new(TRAINING_ARENA),
-        &out.join("draws"),
-        spec.master_seed,
-        count,
-        &base,
-        &mut bar,
-    )?;
     let stop = interrupt_flag();
     let mut bars = |label: &str| -> Box<dyn BatchProgress> { Box::new(BatchBar::labelled(label)) };
     let result = match run_tunnel_draws(&spec, draws, out, &mut bars, &stop) {
@@ -173,13 +189,9 @@ fn run_draws(
         Err(e) => return Err(e.into()),
     };
     outln!(
-        "The paper's simulation experiment over {} training draws ({}): {} trials per cell and draw, odour {}, master seed {} ({})",
+        "The paper's simulation experiment over {} {}: {} trials per cell and draw, odour {}, master seed {} ({})",
         result.draws.len(),
-        if mirror {
-            "mirrored rows"
-        } else {
-            "literal rows"
-        },
+        what,
         result.trials,
         result.odour.as_str(),
         result.master_seed,
@@ -225,10 +237,14 @@ fn run_draws(
 pub(super) fn print_draw_models(draws: &[Draw]) -> Result<(), super::output::StdoutError> {
     for d in draws {
         let e = &d.explains;
+        let origin = d
+            .meta
+            .model_file
+            .clone()
+            .unwrap_or_else(|| format!("dataset synth --seed {}", d.meta.seed));
         outln!(
-            "draw {} (dataset synth --seed {}): {}; LOO R^2 dx {:.3}, dy {:.3}; steady mean dy {:.1} % of sd(dx)",
+            "draw {} ({origin}): {}; LOO R^2 dx {:.3}, dy {:.3}; steady mean dy {:.1} % of sd(dx)",
             d.meta.index,
-            d.meta.seed,
             e.kernel,
             e.loo_r2.outputs[0],
             e.loo_r2.outputs[1],

@@ -58,6 +58,14 @@ pub enum DrawsError {
         #[source]
         source: GpError,
     },
+    /// `--models DIR` is not a folder of model files.
+    #[error("--models {}: {problem}", dir.display())]
+    Models {
+        /// The folder.
+        dir: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// A draw's directory holds a draw made with other settings.
     #[error("{}: made with other settings ({found}); use another --out, or remove it", path.display())]
     Stale {
@@ -97,6 +105,9 @@ pub struct DrawMeta {
     pub mirrored: bool,
     /// Training rows kept at most.
     pub max_rows: usize,
+    /// The model file given (`--models DIR`), when the draw was not synthesised.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_file: Option<String>,
 }
 
 /// One training draw, made.
@@ -154,6 +165,7 @@ pub fn make_draws(
             arena_sha256: arena_sha256.clone(),
             mirrored: base.build.mirror,
             max_rows: base.build.max_rows,
+            model_file: None,
         })
         .collect();
     let done = metas
@@ -226,6 +238,65 @@ fn load_draw(d: &Path, meta: DrawMeta) -> Result<Draw, DrawsError> {
         source,
     })?;
     explained(d, meta, model_path, &model)
+}
+
+/// The models of `models` (every `*.json` in it, in name order) as draws to evaluate: draw K
+/// runs in `out/drawK/`. Any set of models works (bootstrap resamples of real recordings, your
+/// own training runs); each one's statistics are measured from its file.
+///
+/// # Errors
+/// A folder that cannot be read or holds no model, more than [`MAX_DRAWS`] models, and a model
+/// that does not load (with its file).
+pub fn draws_from_models(
+    models: &Path,
+    out: &Path,
+    master_seed: u64,
+) -> Result<Vec<Draw>, DrawsError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(models)
+        .map_err(|cause| DrawsError::Models {
+            dir: models.to_path_buf(),
+            problem: cause.to_string(),
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    if files.is_empty() || files.len() > MAX_DRAWS {
+        return Err(DrawsError::Models {
+            dir: models.to_path_buf(),
+            problem: format!(
+                "{} model files (*.json): give 1 to {MAX_DRAWS}",
+                files.len()
+            ),
+        });
+    }
+    files
+        .into_iter()
+        .enumerate()
+        .map(|(index, path)| {
+            let model = GpModel::load(&path).map_err(|source| DrawsError::Model {
+                index,
+                path: path.clone(),
+                source,
+            })?;
+            let rows: Vec<dataset::Row> = model
+                .train_inputs()
+                .chunks_exact(4)
+                .zip(model.train_outputs().chunks_exact(2))
+                .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
+                .collect();
+            let meta = DrawMeta {
+                index,
+                master_seed,
+                seed: 0,
+                arena_sha256: String::new(),
+                mirrored: dataset::rows::are_mirror_pairs(&rows),
+                max_rows: model.train_outputs().len() / 2,
+                model_file: Some(path.display().to_string()),
+            };
+            explained(&out.join(format!("draw{index}")), meta, path, &model)
+        })
+        .collect()
 }
 
 /// A found draw with its model's statistics measured again from the model file.

@@ -81,3 +81,52 @@ fn a_rehearsal_over_draws_runs_each_model_on_the_same_seeds() {
     let gp = &result.controllers[0];
     assert_eq!(gp.paper_rate, Some(0.6));
 }
+
+/// `--models DIR` evaluates any set of models as draws: two copies of the shipped model, on
+/// the same trial seeds, give the same count in every cell, and the table names each file.
+#[test]
+fn a_folder_of_models_runs_as_draws_and_equal_models_give_equal_counts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let models = tmp.path().join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/moth-gp.json");
+    for name in ["a.json", "b.json"] {
+        std::fs::copy(&shipped, models.join(name)).unwrap();
+    }
+    let out = tmp.path().join("tunnel");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["tunnel", "--env", "open", "--trials", "3", "--models"])
+        .arg(&models)
+        .arg("--out")
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("over 2 models of"), "{text}");
+    assert!(text.contains("a.json") && text.contains("b.json"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let cells = summary["cells"].as_array().unwrap();
+    assert!(!cells.is_empty());
+    // The model's cells run with each model; P-Moth's and Casting's once.
+    for c in cells.iter().filter(|c| c["uses_model"] == true) {
+        let per = c["successes"].as_array().unwrap_or_else(|| panic!("{c}"));
+        assert_eq!(per.len(), 2, "{c}");
+        assert_eq!(per[0], per[1], "{c}");
+    }
+    // A folder without models is refused, naming the flag.
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["rehearse", "--trials", "1", "--models"])
+        .arg(&empty)
+        .arg("--out")
+        .arg(tmp.path().join("r"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--models"));
+}
