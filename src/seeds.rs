@@ -29,6 +29,7 @@
 //! | [`PURPOSE_CAP`] | 0 | the rows kept by the row cap |
 //! | [`PURPOSE_RECORD`] | environment | the tunnel's array record of an environment |
 //! | [`PURPOSE_TRAINING_DRAW`] | draw | a training draw's `dataset synth` seed |
+//! | [`PURPOSE_BOOTSTRAP`] | resample | a bootstrap resample of recordings (`train --bootstrap`) |
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -75,6 +76,8 @@ pub const PURPOSE_CAP: u64 = 0x6361_7072; // "capr"
 pub const PURPOSE_RECORD: u64 = 7;
 /// Purpose of a training draw's master seed (index: the draw; `tunnel --training-draws`).
 pub const PURPOSE_TRAINING_DRAW: u64 = 0x6472_6177; // "draw"
+/// Purpose of a bootstrap resample of recordings (index: the resample).
+pub const PURPOSE_BOOTSTRAP: u64 = 0x626f_6f74; // "boot"
 
 /// The two seeds of a trial.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

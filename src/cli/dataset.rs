@@ -159,8 +159,15 @@ fn build(a: BuildArgs) -> anyhow::Result<ExitCode> {
 /// The controller's model: scikit-learn's C*RBF+White, normalize_y, no restarts, fitted
 /// sequentially so the file's bytes do not depend on the machine's core count.
 pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    if let Some(k) = a.bootstrap {
+        return bootstrap(&a, k);
+    }
     let t0 = Instant::now();
-    let (mut x, d, mut y) = io::read_training_csv(&a.data)?;
+    let data = a
+        .data
+        .clone()
+        .context("--data is required without --bootstrap")?;
+    let (mut x, d, mut y) = io::read_training_csv(&data)?;
     cpt_arena::util::probe_output_file(&a.out, super::gp::MODEL_BYTES_ESTIMATE)?;
     let paired = |x: &[f64], y: &[f64]| {
         d == 4 && {
@@ -176,13 +183,13 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         if paired(&x, &y) {
             anyhow::bail!(
                 "{}: its rows are already pairs of a row and its mirror image (dataset synth or build with --mirror); train it without --mirror",
-                a.data.display()
+                data.display()
             );
         }
         (x, y) = mirrored(&x, d, &y);
     }
     let model = GpModel::fit(&x, d, &y, &FitOptions::default())
-        .with_context(|| format!("fitting {}", a.data.display()))?;
+        .with_context(|| format!("fitting {}", data.display()))?;
     model.save(&a.out)?;
     let k = model.kernel();
     outln!(
@@ -207,4 +214,78 @@ fn mirrored(x: &[f64], d: usize, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let xm = x.chunks_exact(d).flat_map(|r| [r, r]).flatten().copied();
     let ym = y.chunks_exact(2).flat_map(|o| [o[0], o[1], o[0], -o[1]]);
     (xm.collect(), ym.collect())
+}
+
+/// `train --bootstrap K --recordings DIR --out DIR`: K resamples of the recorded trials (with
+/// replacement, [`dataset::bootstrap_recordings`]), each through `dataset build` (mirrored as
+/// by default) and `train`, written as `DIR/modelKK.json`; prints each model's statistics.
+fn bootstrap(a: &TrainArgs, count: usize) -> anyhow::Result<ExitCode> {
+    if count == 0 || count > cpt_arena::experiment::draws::MAX_DRAWS {
+        anyhow::bail!(
+            "--bootstrap {count}: choose 1 to {}",
+            cpt_arena::experiment::draws::MAX_DRAWS
+        );
+    }
+    let recordings = a
+        .recordings
+        .as_ref()
+        .context("--bootstrap needs --recordings DIR")?;
+    let arena = Arena::load(&a.arena)?;
+    let recs = dataset::read_recordings_dir(recordings, &arena)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    if a.mirror {
+        anyhow::bail!("--bootstrap builds mirrored rows already; leave out --mirror");
+    }
+    outln!(
+        "{count} bootstrap resamples of the {} recordings in {} (seed {}):",
+        recs.len(),
+        recordings.display(),
+        a.seed
+    )?;
+    for k in 0..count {
+        let sample = dataset::bootstrap_recordings(&recs, a.seed, k);
+        let opts = BuildOptions {
+            seed: cpt_arena::seeds::derive_seed(
+                a.seed,
+                k as u64,
+                cpt_arena::seeds::PURPOSE_BOOTSTRAP,
+            ),
+            max_rows: a.max_rows,
+            ..BuildOptions::default()
+        };
+        let b = dataset::build_training(&arena, &sample, &opts)
+            .with_context(|| format!("bootstrap resample {k} of {}", recordings.display()))?;
+        let x: Vec<f64> = b.rows.iter().flat_map(|r| r[..4].to_vec()).collect();
+        let y: Vec<f64> = b.rows.iter().flat_map(|r| [r[4], r[5]]).collect();
+        let model = GpModel::fit(&x, 4, &y, &FitOptions::default())
+            .with_context(|| format!("fitting bootstrap resample {k}"))?;
+        let path = a.out.join(format!("model{k:02}.json"));
+        model.save(&path)?;
+        let distinct = {
+            let mut names: Vec<&str> = sample
+                .iter()
+                .map(|(n, _)| n.split('#').next().unwrap_or(n))
+                .collect();
+            names.sort();
+            names.dedup();
+            names.len()
+        };
+        let e = dataset::OdourExplains::of_model(&model, true)?;
+        outln!(
+            "  {}: {} distinct recordings of {}, {} rows, {}; LOO R^2 dx {:.3}, dy {:.3}; steady mean dy {:.1} % of sd(dx)",
+            path.display(),
+            distinct,
+            sample.len(),
+            model.n_train(),
+            e.kernel,
+            e.loo_r2.outputs[0],
+            e.loo_r2.outputs[1],
+            100.0 * e.steady_drift.max_ratio
+        )?;
+    }
+    outln!(
+        "Evaluate them with `cpt-arena tunnel --models {0}` or `cpt-arena rehearse --models {0}`.",
+        a.out.display()
+    )?;
+    Ok(ExitCode::SUCCESS)
 }

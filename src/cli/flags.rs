@@ -792,11 +792,37 @@ pub struct BuildArgs {
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     /// Training CSV with header c0,c1,c2,c3,dx,dy (from `dataset synth` or `dataset build`).
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Model file to write (JSON, the `gp` module's format).
+    #[arg(
+        long,
+        required_unless_present = "bootstrap",
+        conflicts_with = "bootstrap"
+    )]
+    pub data: Option<PathBuf>,
+    /// Model file to write (JSON, the `gp` module's format); with --bootstrap, the folder of
+    /// the K models (`model00.json`, ...), for `tunnel --models` and `rehearse --models`.
     #[arg(long)]
     pub out: PathBuf,
+    /// Resample the recorded trials of --recordings with replacement K times and write one
+    /// model per resample (dataset build + train on each): the training draw as a
+    /// distribution, for real data.
+    #[arg(long, value_name = "K", requires = "recordings")]
+    pub bootstrap: Option<usize>,
+    /// With --bootstrap: the folder of recording CSVs (as `dataset build --recordings`).
+    #[arg(long, value_name = "DIR", requires = "bootstrap")]
+    pub recordings: Option<PathBuf>,
+    /// With --bootstrap: the arena the recordings were made in.
+    #[arg(
+        long,
+        default_value = "arenas/tunnel-open.toml",
+        requires = "bootstrap"
+    )]
+    pub arena: PathBuf,
+    /// With --bootstrap: the seed of the resamples (and of each build's trial choice).
+    #[arg(long, default_value_t = 1, requires = "bootstrap")]
+    pub seed: u64,
+    /// With --bootstrap: training rows kept at most per model.
+    #[arg(long, default_value_t = DEFAULT_MAX_ROWS, requires = "bootstrap")]
+    pub max_rows: usize,
     /// Add each row's mirror image about the wind axis (dy -> -dy) before fitting, for a training
     /// CSV built without (`dataset build --mirror=false`, or made elsewhere). A CSV whose rows are
     /// already mirror pairs is refused.

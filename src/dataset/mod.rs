@@ -61,7 +61,7 @@ pub use interp::{InterpOptions, WindowGp, fit_window, interpolate_recording};
 pub use moth::{MothParams, MothTrial, MothVariability, run_trial};
 pub use pipeline::{
     BuildOptions, BuildResult, DEFAULT_MAX_ROWS, DEFAULT_MIRROR, SuccessRate, Summary,
-    SynthOptions, build_training, read_recordings_dir, synth,
+    SynthOptions, bootstrap_recordings, build_training, read_recordings_dir, synth,
 };
 pub use recording::{ArrayRecord, Recording};
 pub use rows::{Row, mirror_row, select_trials, to_wind_frame, trial_rows, with_mirrors};

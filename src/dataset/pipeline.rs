@@ -223,6 +223,38 @@ pub fn build_training(
     })
 }
 
+/// Resample `k` of `recordings`: as many recordings as there are, drawn with replacement
+/// (a bootstrap over trials), from [`crate::seeds::PURPOSE_BOOTSTRAP`] of `seed` and `k`. A
+/// recording drawn twice enters twice, named `NAME#2` the second time.
+pub fn bootstrap_recordings(
+    recordings: &[(String, Recording)],
+    seed: u64,
+    k: usize,
+) -> Vec<(String, Recording)> {
+    use rand::RngExt;
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(derive_seed(
+        seed,
+        k as u64,
+        crate::seeds::PURPOSE_BOOTSTRAP,
+    ));
+    let n = recordings.len();
+    let mut times = vec![0usize; n];
+    (0..n)
+        .map(|_| {
+            let i = rng.random_range(0..n);
+            times[i] += 1;
+            let (name, rec) = &recordings[i];
+            let name = if times[i] == 1 {
+                name.clone()
+            } else {
+                format!("{name}#{}", times[i])
+            };
+            (name, rec.clone())
+        })
+        .collect()
+}
+
 /// Reads every `*.csv` of `dir` (sorted by name) as a recording of `arena`'s array.
 pub fn read_recordings_dir(
     dir: &Path,

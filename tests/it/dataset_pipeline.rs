@@ -657,3 +657,63 @@ fn rows_are_in_the_wind_frame_whatever_the_fan_direction() {
     assert!(mdx < -1e-4, "{mdx}");
     assert!(mdy.abs() < mdx.abs(), "{mdy} against {mdx}");
 }
+
+/// `train --bootstrap K` resamples the recorded trials with replacement and writes one model
+/// per resample, the same bytes on every run; the folder runs as draws (`--models`).
+#[test]
+fn a_bootstrap_over_recordings_writes_one_model_per_resample_reproducibly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_cpt-arena");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let synth = tmp.path().join("synth");
+    let o = std::process::Command::new(bin)
+        .args([
+            "dataset",
+            "synth",
+            "--arena",
+            "arenas/tunnel-open.toml",
+            "--moths",
+            "2",
+        ])
+        .args(["--trials-per-moth", "2", "--max-rows", "200", "--out"])
+        .arg(&synth)
+        .current_dir(root)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let train = |out: &std::path::Path| {
+        let o = std::process::Command::new(bin)
+            .args([
+                "train",
+                "--bootstrap",
+                "3",
+                "--max-rows",
+                "200",
+                "--recordings",
+            ])
+            .arg(synth.join("recordings"))
+            .arg("--out")
+            .arg(out)
+            .current_dir(root)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (0..3)
+            .map(|k| std::fs::read(out.join(format!("model{k:02}.json"))).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let a = train(&tmp.path().join("a"));
+    let b = train(&tmp.path().join("b"));
+    assert_eq!(a, b, "the same seed, the same models");
+    assert!(a[0] != a[1] || a[1] != a[2], "the resamples differ");
+    // Resamples: as many recordings as there are, with replacement, named apart.
+    let arena = cpt_arena::arena::Arena::load(format!("{root}/arenas/tunnel-open.toml")).unwrap();
+    let recs = cpt_arena::dataset::read_recordings_dir(&synth.join("recordings"), &arena).unwrap();
+    let s = cpt_arena::dataset::bootstrap_recordings(&recs, 1, 0);
+    assert_eq!(s.len(), recs.len());
+    let mut names: Vec<&String> = s.iter().map(|(n, _)| n).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), s.len());
+    assert_eq!(s, cpt_arena::dataset::bootstrap_recordings(&recs, 1, 0));
+}
