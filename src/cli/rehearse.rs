@@ -300,9 +300,10 @@ fn run_draws(
         )?;
     }
     outln!(
-        "Table: {}, {}; each draw's rehearsal (batches and rehearsal.svg): {}",
+        "Table: {}, {}; figure (one dot per draw): {}; each draw's rehearsal (batches and rehearsal.svg): {}",
         out.join("table.csv").display(),
         out.join("summary.json").display(),
+        out.join("rehearsal.svg").display(),
         out.join("draws/drawK/rehearsal").display()
     )?;
     Ok(ExitCode::SUCCESS)

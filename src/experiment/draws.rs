@@ -798,6 +798,35 @@ pub fn run_rehearsal_draws(
     let mut json = serde_json::to_string_pretty(&result).expect("serialisable");
     json.push('\n');
     write_result(&out.join("summary.json"), json.as_bytes())?;
+    // The figure over the draws: each controller's median rate, its quartiles as the whisker,
+    // one dot per draw, and the reference's rate as the marker.
+    let bars: Vec<crate::report::svg::RateBar> = result
+        .controllers
+        .iter()
+        .map(|c| crate::report::svg::RateBar {
+            label: c.controller.clone(),
+            rate: c.spread.rate_median,
+            low: c.spread.rate_q1,
+            high: c.spread.rate_q3,
+            reference: c.paper_rate.map(|r| ("reference".to_string(), r)),
+            dots: c
+                .spread
+                .successes
+                .iter()
+                .zip(&c.spread.trials)
+                .map(|(&k, &n)| if n == 0 { 0.0 } else { k as f64 / n as f64 })
+                .collect(),
+        })
+        .collect();
+    let svg = crate::report::svg::rate_bars_svg(
+        &format!(
+            "success rate over {} draws, {} trials each: median, quartiles, one dot per draw",
+            result.draws.len(),
+            result.trials
+        ),
+        &bars,
+    );
+    write_result(&out.join("rehearsal.svg"), svg.as_bytes())?;
     Ok((result, rehearsals))
 }
 

@@ -52,6 +52,14 @@ fn a_rehearsal_over_draws_runs_each_model_on_the_same_seeds() {
     let (two, _, _) = go("two", 2);
     let read = |p: PathBuf| std::fs::read(p).unwrap();
     assert_eq!(read(one.join("table.csv")), read(two.join("table.csv")));
+    // The figure over the draws: one dot per draw and controller, the same for any --jobs.
+    let svg = String::from_utf8(read(one.join("rehearsal.svg"))).unwrap();
+    assert_eq!(
+        svg.matches("<circle").count(),
+        2 * result.controllers.len(),
+        "{svg}"
+    );
+    assert_eq!(svg.as_bytes(), read(two.join("rehearsal.svg")).as_slice());
     assert_eq!(rehearsals.len(), 2);
     for k in 0..2 {
         let d = one.join(format!("draws/draw{k}/rehearsal"));
