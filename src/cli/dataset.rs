@@ -170,14 +170,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let (mut x, d, mut y) = io::read_training_csv(&data)?;
     cpt_arena::util::probe_output_file(&a.out, super::gp::MODEL_BYTES_ESTIMATE)?;
     let paired = |x: &[f64], y: &[f64]| {
-        d == 4 && {
-            let rows: Vec<dataset::Row> = x
-                .chunks_exact(4)
-                .zip(y.chunks_exact(2))
-                .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
-                .collect();
-            dataset::rows::are_mirror_pairs(&rows)
-        }
+        d == 4 && dataset::rows::are_mirror_pairs(&dataset::rows::rows_of(x, y))
     };
     if a.mirror {
         if paired(&x, &y) {

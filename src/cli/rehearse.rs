@@ -43,22 +43,8 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         reference: args.reference.clone(),
     };
     if let Some(k) = args.training_draws {
-        let mut base = cpt_arena::dataset::SynthOptions::default();
-        base.build.mirror = args.mirror;
-        let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
-        let draws = cpt_arena::experiment::draws::make_draws(
-            std::path::Path::new("arenas/tunnel-open.toml"),
-            &spec.out.join("draws"),
-            spec.master_seed,
-            k,
-            &base,
-            &mut bar,
-        )?;
-        let what = if args.mirror {
-            "training draws (mirrored rows)"
-        } else {
-            "training draws (literal rows)"
-        };
+        let (draws, what) =
+            super::tunnel::synthesised_draws(&spec.out, spec.master_seed, k, args.mirror)?;
         return run_draws(spec, draws, what, stop);
     }
     if let Some(dir) = &args.models {

@@ -67,23 +67,7 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         out: args.out.clone(),
     })?;
     if let Some(k) = args.training_draws {
-        let spec = plan.spec().clone();
-        let mut base = SynthOptions::default();
-        base.build.mirror = args.mirror;
-        let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
-        let draws = make_draws(
-            std::path::Path::new(TRAINING_ARENA),
-            &args.out.join("draws"),
-            spec.master_seed,
-            k,
-            &base,
-            &mut bar,
-        )?;
-        let what = if args.mirror {
-            "training draws (mirrored rows)"
-        } else {
-            "training draws (literal rows)"
-        };
+        let (draws, what) = synthesised_draws(&args.out, plan.spec().master_seed, k, args.mirror)?;
         return run_draws(plan, draws, what, &args.out);
     }
     if let Some(dir) = &args.models {
@@ -174,6 +158,33 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
 
 /// `tunnel --training-draws K`: K models from K synthetic training sets, every cell run with
 /// each; prints the table over the draws and writes `table.csv`, `summary.json`, `tunnel.svg`.
+/// `--training-draws K`: the K draws under `out/draws` (made, or found from an earlier run)
+/// through the paper's pipeline in the training arena, and how the table names them.
+pub(super) fn synthesised_draws(
+    out: &std::path::Path,
+    master_seed: u64,
+    count: usize,
+    mirror: bool,
+) -> anyhow::Result<(Vec<cpt_arena::experiment::draws::Draw>, &'static str)> {
+    let mut base = SynthOptions::default();
+    base.build.mirror = mirror;
+    let mut bar = BatchBar::labelled("training draws (dataset synth + train)");
+    let draws = make_draws(
+        std::path::Path::new(TRAINING_ARENA),
+        &out.join("draws"),
+        master_seed,
+        count,
+        &base,
+        &mut bar,
+    )?;
+    let what = if mirror {
+        "training draws (mirrored rows)"
+    } else {
+        "training draws (literal rows)"
+    };
+    Ok((draws, what))
+}
+
 fn run_draws(
     plan: TunnelPlan,
     draws: Vec<cpt_arena::experiment::draws::Draw>,

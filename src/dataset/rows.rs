@@ -62,6 +62,16 @@ pub fn with_mirrors(rows: &[Row]) -> Vec<Row> {
     rows.iter().flat_map(|r| [*r, mirror_row(r)]).collect()
 }
 
+/// Training rows from a model's (or a CSV's) flat inputs, four per row (`c0..c3`), and outputs,
+/// two per row (`dx`, `dy`).
+pub fn rows_of(inputs: &[f64], outputs: &[f64]) -> Vec<Row> {
+    inputs
+        .chunks_exact(4)
+        .zip(outputs.chunks_exact(2))
+        .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
+        .collect()
+}
+
 /// Whether `rows` are pairs of a row and its mirror image, as [`with_mirrors`] writes them
 /// (an empty set is not).
 pub fn are_mirror_pairs(rows: &[Row]) -> bool {

@@ -279,12 +279,7 @@ pub fn draws_from_models(
                 path: path.clone(),
                 source,
             })?;
-            let rows: Vec<dataset::Row> = model
-                .train_inputs()
-                .chunks_exact(4)
-                .zip(model.train_outputs().chunks_exact(2))
-                .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
-                .collect();
+            let rows = dataset::rows::rows_of(model.train_inputs(), model.train_outputs());
             let meta = DrawMeta {
                 index,
                 master_seed,
@@ -301,12 +296,7 @@ pub fn draws_from_models(
 
 /// A found draw with its model's statistics measured again from the model file.
 fn explained(d: &Path, meta: DrawMeta, model: PathBuf, m: &GpModel) -> Result<Draw, DrawsError> {
-    let rows: Vec<dataset::Row> = m
-        .train_inputs()
-        .chunks_exact(4)
-        .zip(m.train_outputs().chunks_exact(2))
-        .map(|(c, o)| [c[0], c[1], c[2], c[3], o[0], o[1]])
-        .collect();
+    let rows = dataset::rows::rows_of(m.train_inputs(), m.train_outputs());
     let explains = dataset::OdourExplains::of_model(m, dataset::rows::are_mirror_pairs(&rows))
         .map_err(|source| DrawsError::Synth {
             index: meta.index,

@@ -116,6 +116,14 @@ pub enum RehearsalError {
     /// The figure could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// A file the rehearsal writes is one of its inputs: writing it would replace the input.
+    #[error("{}: the rehearsal writes this file, which is its input {}; choose another --out", output.display(), input.display())]
+    WouldReplace {
+        /// The output.
+        output: PathBuf,
+        /// The input it is.
+        input: PathBuf,
+    },
     /// The reference file was refused, or names a controller the rehearsal does not run.
     #[error(transparent)]
     Reference(#[from] ReferenceError),
@@ -238,6 +246,31 @@ impl RehearsalPlan {
             for &start in &arena.starts {
                 crate::world::World::new(&arena, &robot, start)
                     .map_err(|e| RehearsalError::Trial(TrialError::World(e)))?;
+            }
+            // No file the rehearsal writes beside its batches may be one of its inputs.
+            let inputs = [
+                Some(spec.arena.clone()),
+                Some(robot.urdf_path.clone()),
+                Some(robot.params_path.clone()),
+                spec.model.clone(),
+                spec.reference.clone(),
+            ];
+            let outputs = [
+                spec.out.join(NO_ODOUR_CONTROL).join("arena.toml"),
+                spec.out.join(REFERENCE_FILE),
+                spec.out.join("rehearsal.svg"),
+            ];
+            for output in &outputs {
+                if let Some(input) = inputs
+                    .iter()
+                    .flatten()
+                    .find(|i| crate::util::same_file(output, i))
+                {
+                    return Err(RehearsalError::WouldReplace {
+                        output: output.clone(),
+                        input: input.clone(),
+                    });
+                }
             }
         }
         let mut setups: Vec<(&'static str, Role, Setup)> = Vec::new();

@@ -282,6 +282,15 @@ pub const RESULT_MARKERS: [(&str, &str); 6] = [
     ("training.csv", "a dataset (cpt-arena dataset synth)"),
 ];
 
+/// Whether `a` and `b` name the same existing file (through links and `..`): an output that
+/// would replace an input. A path that does not exist yet is no input.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
 /// Refuses, before any work, an output directory that already holds the results of another
 /// kind of command (any of [`RESULT_MARKERS`] but `own`), so they are never mixed or replaced.
 pub fn refuse_other_results(dir: &Path, own: &str) -> Result<(), OutputDirError> {

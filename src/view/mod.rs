@@ -468,6 +468,7 @@ fn write_batch_view(
         }
         trials.push(trial);
     }
+    let (real, real_label) = real_paths(dir);
     let data = BatchData {
         title: batch_title(&experiment),
         arena: match &setup {
@@ -478,8 +479,8 @@ fn write_batch_view(
         trials,
         notes: &notes,
         dir: dir.display().to_string(),
-        real: real_paths(dir).0,
-        real_label: real_paths(dir).1,
+        real,
+        real_label,
     };
     write_result(out, page::batch_page(&data).as_bytes())?;
     Ok(ViewReport {

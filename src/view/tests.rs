@@ -113,10 +113,16 @@ fn a_rehearsal_or_tunnel_page_marks_the_papers_figure_and_a_sweep_none() {
 #[test]
 fn a_replay_page_colours_each_state_as_the_figures_do() {
     use crate::report::svg::state_colour;
-    assert_eq!(state_colour("surge"), state_colour("surge"));
-    assert_ne!(state_colour("surge"), state_colour("zigzag"));
-    // An external program's own label keeps its colour too.
-    assert_eq!(state_colour("my-state"), state_colour("my-state"));
+    // Each built-in state has a colour of its own.
+    let built_in = [
+        "gp", "surge", "zigzag", "loop", "search", "upwind", "cross", "random",
+    ];
+    let mut colours: Vec<&str> = built_in.iter().map(|s| state_colour(s)).collect();
+    colours.sort();
+    colours.dedup();
+    assert_eq!(colours.len(), built_in.len());
+    // An external program's own label gets one of the palette's colours, from its name.
+    assert!(crate::report::svg::PALETTE.contains(&state_colour("my-state")));
     // A P-Moth trial: its states in the order it met them.
     let setup = Setup::builder(&root().join("arenas/robot-open.toml"))
         .robot(&root().join("robots/mecanum.urdf"))

@@ -154,3 +154,30 @@ fn predictions_to_a_closed_or_full_standard_output() {
         assert!(err.contains("cannot write to standard output"), "{err}");
     }
 }
+
+/// A rehearsal never writes over one of its inputs: an arena given as the very file the
+/// no-odour control's arena would be written to is refused, and left as it was.
+#[test]
+fn a_rehearsal_refuses_to_write_its_control_arena_over_its_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let input = out.join("gp-no-odour/arena.toml");
+    std::fs::create_dir_all(input.parent().unwrap()).unwrap();
+    let text = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/arenas/robot-open.toml"
+    ))
+    .unwrap();
+    std::fs::write(&input, &text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpt-arena"))
+        .args(["rehearse", "--trials", "1", "--arena"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("which is its input"));
+    assert_eq!(std::fs::read(&input).unwrap(), text);
+}

@@ -336,10 +336,10 @@ fn check_out(spec: &PlumeFitSpec) -> Result<(), PlumeFitError> {
     let sidecar = out.with_extension("json");
     let inputs = [Some(&spec.log), Some(&spec.arena), spec.sensor.as_ref()];
     for input in inputs.into_iter().flatten() {
-        if same_file(out, input) {
+        if crate::util::same_file(out, input) {
             return fail(format!("would overwrite the input {}", input.display()));
         }
-        if same_file(&sidecar, input) {
+        if crate::util::same_file(&sidecar, input) {
             return fail(format!(
                 "the .json beside it, {}, would overwrite the input {}",
                 sidecar.display(),
@@ -348,13 +348,6 @@ fn check_out(spec: &PlumeFitSpec) -> Result<(), PlumeFitError> {
         }
     }
     Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
 }
 
 /// The fitted file's text: the header, the `[plume]` table (each value that differs from the
