@@ -429,6 +429,16 @@ pub struct SweepArgs {
     /// The robot and model, `--trials` (per point), `--seed`, `--jobs`.
     #[command(flatten)]
     pub batch: BatchFlags,
+    /// Run only trials I, I+K, I+2K, ... of every point (shards numbered from 0); then `sweep
+    /// --merge DIR...` with the same flags writes the whole sweep and its table. `slurm`: the
+    /// shard of this task of a SLURM job array, also taken when --shard is left out inside one.
+    #[arg(long, display_order = order::SHARD, value_name = "I/K|slurm")]
+    pub shard: Option<ShardFlag>,
+    /// Merge these shard directories (each from `sweep --shard`, on the same flags) into --out,
+    /// then write the table.
+    #[arg(long, num_args = 1.., value_name = "DIR", conflicts_with = "shard",
+          display_order = order::SHARD + 1)]
+    pub merge: Vec<PathBuf>,
     /// The body.
     #[command(flatten)]
     pub agent: AgentFlag,

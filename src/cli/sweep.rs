@@ -4,6 +4,8 @@ use std::process::ExitCode;
 
 use cpt_arena::experiment::sweep::{BEST_FILE, SweepError, SweepPlan, SweepSpec, mcnemar_between};
 
+use cpt_arena::experiment::batch::Shard;
+
 use super::batch::{interrupt_flag, interrupted_batch, warn};
 use super::flags::{AgentKind, SweepArgs};
 use super::progress::BatchBar;
@@ -17,6 +19,9 @@ use cpt_arena::trial::PointAgent;
 /// rate, 95 % Wilson interval, median time to source in s) and `--out/sweep.svg` (the rate
 /// against the scale, one line per parameter value; against the parameter when it is numeric
 /// and at most one scale is swept), and prints the table and the best point to standard output.
+/// With `--shard` it runs only that shard of every point and writes no table; `--merge DIR...`
+/// merges the shards' points into `--out` first ([`SweepPlan::merge_shards`]), and the sweep
+/// then finds every point finished.
 /// Returns exit code 0, or 130 when Ctrl-C stopped it (the finished trials are kept and the
 /// same command continues the sweep); a scale that is not a positive number, `--jobs` outside
 /// 1 to 1024, unreadable inputs, refused work and a failed batch are errors.
@@ -24,6 +29,12 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     let b = args.batch;
     let controller = super::controller_spec(args.controller, &args.external)?;
     let stop = interrupt_flag();
+    // A task of a SLURM job array runs its shard even without --shard; a merge is the whole.
+    let (shard, shard_from) = if args.merge.is_empty() {
+        super::resolve_shard(args.shard)?
+    } else {
+        (Shard::WHOLE, None)
+    };
     let plan = SweepPlan::new(SweepSpec {
         arena: args.arena,
         robot: b.setup.robot,
@@ -36,9 +47,14 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         master_seed: b.seed,
         jobs: b.jobs,
         objective: args.objective,
+        shard,
+        shard_from,
     })?
     .with_interrupt(stop.clone());
     warn(plan.warning());
+    if !args.merge.is_empty() {
+        plan.merge_shards(&args.out, &args.merge)?;
+    }
     let sweep = match plan.run(&args.out, &mut BatchBar::default(), &stop) {
         Ok(sweep) => sweep,
         Err(SweepError::Batch(e)) => {
@@ -50,6 +66,13 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
+    if shard != Shard::WHOLE {
+        errln!(
+            "shard {shard} of every point done in {}; when every shard is, run the same command with --merge DIR... (the shards' directories) and without --shard",
+            args.out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
 
     outln!(
         "point  {:<40} successes   rate    95 % CI        time to source   vs previous (McNemar)",

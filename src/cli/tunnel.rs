@@ -49,6 +49,14 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         }
         env.record = Some(PathBuf::from(file));
     }
+    // A task of a SLURM job array runs its shard even without --shard; a merge, training
+    // draws and a folder of models are whole experiments.
+    let whole = !args.merge.is_empty() || args.training_draws.is_some() || args.models.is_some();
+    let (shard, shard_from) = if args.shard.is_some() || !whole {
+        super::resolve_shard(args.shard)?
+    } else {
+        (Shard::WHOLE, None)
+    };
     let plan = TunnelPlan::new(TunnelSpec {
         envs,
         trials: args.trials,
@@ -63,10 +71,8 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         },
         master_seed: args.seed,
         jobs: args.jobs,
-        shard: match args.shard {
-            Some(flag) => super::resolve_shard(Some(flag))?.0,
-            None => Shard::WHOLE,
-        },
+        shard,
+        shard_from,
         out: args.out.clone(),
     })?;
     if let Some(k) = args.training_draws {
@@ -95,8 +101,7 @@ pub fn run(args: TunnelArgs) -> anyhow::Result<ExitCode> {
         Ok(result) => result,
         Err(e) => return stopped_or_failed(e, TunnelError::batch_error),
     };
-    if let Some(shard) = args.shard {
-        let shard = super::resolve_shard(Some(shard))?.0;
+    if shard != Shard::WHOLE {
         errln!(
             "shard {shard} of every cell done in {}; when every shard is, run the same command with --merge DIR... (the shards' directories) and without --shard",
             args.out.display()

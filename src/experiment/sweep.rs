@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use super::batch::{
-    BatchError, BatchOptions, BatchProgress, Experiment, ROW_BYTES_ESTIMATE, Shard, Summary,
-    run_batch,
+    BatchError, BatchOptions, BatchProgress, Experiment, MergeError, ROW_BYTES_ESTIMATE, Shard,
+    Summary, merge_shards, run_batch,
 };
 use super::limits::{LimitError, check_jobs, check_trials, check_work};
 use super::{BodySpec, ControllerSpec, Setup, SetupError};
@@ -156,6 +156,15 @@ pub enum SweepError {
     /// A point's batch failed or was interrupted.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// A point's shards could not be merged.
+    #[error("merging the shards of {}", dir.display())]
+    Merge {
+        /// The merged point's directory.
+        dir: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: MergeError,
+    },
     /// The swept parameter could not be written into a copy of its file.
     #[error("{}: {problem}", path.display())]
     Param {
@@ -252,6 +261,13 @@ pub struct SweepSpec {
     pub jobs: Option<usize>,
     /// What the best point is chosen by.
     pub objective: Objective,
+    /// Run only this shard of every point's trials ([`Shard::WHOLE`]: all of them). A shard
+    /// writes no table: merge the shards' directories with [`SweepPlan::merge_shards`], then
+    /// run the whole sweep, which finds every point finished and writes the table.
+    pub shard: Shard,
+    /// Where the shard came from when a job array gave it, in words (each point's
+    /// `experiment.json` `shard_from`).
+    pub shard_from: Option<String>,
 }
 
 /// A sweep whose flags are checked and whose cost is estimated, ready to run.
@@ -353,7 +369,8 @@ impl SweepPlan {
     /// runs, so a bad point is refused first), then writes `dir/sweep.csv` ([`Sweep::csv`])
     /// and `dir/sweep.svg` (the success rate against the scale, or against the parameter).
     /// `progress` hears of each point's batch in turn; `stop` interrupts (the finished trials
-    /// are kept).
+    /// are kept). A shard ([`SweepSpec::shard`]) runs its trials of every point and writes no
+    /// table: its points' summaries are the shard's.
     ///
     /// # Errors
     /// An unwritable `dir`, a point that cannot be set up, a failed or interrupted batch, and
@@ -380,8 +397,9 @@ impl SweepPlan {
                 setup.inputs.clone(),
                 spec.master_seed,
                 spec.trials,
-                Shard::WHOLE,
-            );
+                spec.shard,
+            )
+            .with_shard_from(spec.shard_from.clone());
             let summary = run_batch(&setup, &experiment, &point_dir, &options, progress, stop)?;
             let (_, mut rows) = super::batch::read_batch(&point_dir)?;
             rows.sort_by_key(|r| r.index);
@@ -403,6 +421,10 @@ impl SweepPlan {
             key: spec.param.as_ref().map(|p| p.key.clone()),
             points,
         };
+        // A shard's points are parts of batches: the table waits for the merge.
+        if spec.shard != Shard::WHOLE {
+            return Ok(sweep);
+        }
         write_result(&dir.join("sweep.csv"), &sweep.csv())?;
         write_result(&dir.join("sweep.svg"), self.chart(&sweep).as_bytes())?;
         if let Some(choice) = sweep.choose(spec.objective) {
@@ -410,6 +432,31 @@ impl SweepPlan {
             write_result(&dir.join(BEST_FILE), format!("{json}\n").as_bytes())?;
         }
         Ok(sweep)
+    }
+
+    /// Merges, point by point, the directories of the shards of one sweep (each written by a
+    /// run with [`SweepSpec::shard`], on the same flags) into `dir/points/pNNN`; running the
+    /// whole sweep in `dir` afterwards finds every point finished and writes the table, the
+    /// same bytes as one machine's sweep. A point already merged into `dir` is kept, so a merge
+    /// that stopped at an unfinished shard can be run again once the shard is finished.
+    ///
+    /// # Errors
+    /// A shard directory that is missing a point, is unfinished or belongs to another sweep
+    /// (as [`merge_shards`] refuses it), every unfinished, torn or missing shard of the first
+    /// point that has one named at once.
+    pub fn merge_shards(&self, dir: &Path, shard_roots: &[PathBuf]) -> Result<(), SweepError> {
+        let points =
+            self.spec.scales.len().max(1) * self.spec.param.as_ref().map_or(1, |p| p.values.len());
+        for k in 0..points {
+            let point = Path::new("points").join(format!("p{k:03}"));
+            let out = dir.join(&point);
+            if out.join("experiment.json").exists() {
+                continue;
+            }
+            let dirs: Vec<PathBuf> = shard_roots.iter().map(|r| r.join(&point)).collect();
+            merge_shards(&dirs, &out).map_err(|source| SweepError::Merge { dir: out, source })?;
+        }
+        Ok(())
     }
 
     /// The one line that applies a sweep's point: the robot file's key for a scale or a
@@ -559,10 +606,13 @@ impl SweepPlan {
                     Some(agent) => BodySpec::Point(agent.clone()),
                     None => BodySpec::Robot(&robot),
                 };
+                // Every point takes the first point's prepared model (the same file): one
+                // eigendecomposition per sweep, not one per point.
                 let built = Setup::builder(&arena)
                     .body(body)
                     .controller_spec(&spec.controller)
                     .model(self.model.as_deref())
+                    .sharing_model_of(setups.first().map(|(s, _, _)| s))
                     .scale(scale)
                     .build();
                 // A value (or a key) the file refuses is the flag's fault: name the flag and

@@ -159,6 +159,9 @@ pub struct TunnelSpec {
     /// Run only this shard of every cell (merge the shards' directories with
     /// [`TunnelPlan::merge_shards`], then run the whole experiment to write the table).
     pub shard: Shard,
+    /// Where the shard came from when a job array gave it, in words (each cell's
+    /// `experiment.json` `shard_from`).
+    pub shard_from: Option<String>,
     /// The output directory.
     pub out: PathBuf,
 }
@@ -338,7 +341,9 @@ impl TunnelPlan {
 
     /// Merges, cell by cell, the directories of the shards of one experiment (each written by
     /// a run with [`TunnelSpec::shard`]) into this plan's output directory; running the plan
-    /// afterwards finds every cell complete and writes the table.
+    /// afterwards finds every cell complete and writes the table. A cell already in the output
+    /// directory is kept, so a merge that stopped at an unfinished shard can be run again once
+    /// the shard is finished.
     ///
     /// # Errors
     /// A shard directory that is missing a cell, is unfinished or belongs to another
@@ -352,6 +357,11 @@ impl TunnelPlan {
                         .map(|r| Self::cell_dir(r, env, s, kind))
                         .collect();
                     let out = Self::cell_dir(&self.spec.out, env, s, kind);
+                    // Merged by an earlier run that stopped at a later cell: kept (the run
+                    // checks it is this experiment's).
+                    if out.join("experiment.json").exists() {
+                        continue;
+                    }
                     merge_shards(&dirs, &out).map_err(|source| TunnelError::Merge {
                         dir: out.clone(),
                         source,
@@ -479,7 +489,8 @@ impl TunnelPlan {
                         spec.master_seed,
                         spec.trials,
                         spec.shard,
-                    );
+                    )
+                    .with_shard_from(spec.shard_from.clone());
                     let label = format!("{} start {s} {}", env.name, kind.as_str());
                     let mut bar = progress(&label);
                     let summary =

@@ -933,6 +933,94 @@ fn a_slurm_array_task_runs_its_own_shard_and_the_merge_is_the_local_run() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("SLURM_ARRAY_TASK_ID"));
 }
 
+/// A sweep in shards: `--shard I/K` runs its trials of every point and writes no table (a SLURM
+/// array's task takes its shard with --shard left out); `--merge` of a part of the shards
+/// names the missing one and writes no point; of all of them it gives the local sweep's
+/// `sweep.csv` and `sweep.svg`, byte for byte, and every point's rows.
+#[test]
+fn a_sweep_in_shards_merges_to_the_local_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |s: &str| dir.path().join(s).to_str().unwrap().to_string();
+    let sweep = |out: &str, extra: &[&str], env: &[(&str, &str)]| {
+        let mut c = crate::support::cli::bin();
+        c.args([
+            "sweep",
+            "--arena",
+            "arenas/robot-open.toml",
+            "--controller",
+            "pmoth",
+            "--param",
+            "arena.wind.speed_mps=0.6,0.85",
+            "--trials",
+            "6",
+            "--seed",
+            "3",
+            "--jobs",
+            "1",
+            "--out",
+            out,
+        ])
+        .args(extra);
+        for k in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"] {
+            c.env_remove(k);
+        }
+        c.envs(env.iter().copied());
+        c.output().unwrap()
+    };
+    let o = sweep(&d("local"), &[], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = sweep(&d("s0"), &["--shard", "0/2"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !dir.path().join("s0/sweep.csv").exists(),
+        "a shard writes no table"
+    );
+    let o = sweep(
+        &d("s1"),
+        &[],
+        &[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "2"),
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let exp = std::fs::read_to_string(dir.path().join("s1/points/p001/experiment.json")).unwrap();
+    assert!(exp.contains("SLURM_ARRAY_TASK_ID=1"), "{exp}");
+    // One shard of two: refused, naming the missing one; nothing merged.
+    let o = sweep(&d("merged"), &["--merge", &d("s0")], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("1/2") && err.contains("missing"), "{err}");
+    assert!(!dir.path().join("merged/points/p000/trials.jsonl").exists());
+    let o = sweep(&d("merged"), &["--merge", &d("s0"), &d("s1")], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["sweep.csv", "sweep.svg"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("merged").join(f)).unwrap(),
+            std::fs::read(dir.path().join("local").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // (each summary.json names its point's swept copy of the arena, under its own --out)
+    for p in ["p000", "p001"] {
+        assert_eq!(
+            std::fs::read_to_string(
+                dir.path()
+                    .join("merged/points")
+                    .join(p)
+                    .join("trials.jsonl")
+            )
+            .unwrap(),
+            std::fs::read_to_string(dir.path().join("local/points").join(p).join("trials.jsonl"))
+                .unwrap(),
+            "{p}"
+        );
+    }
+    // --merge with --shard is refused by the flags.
+    let o = sweep(&d("both"), &["--shard", "0/2", "--merge", &d("s0")], &[]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
 /// `merge` lists every shard that is unfinished, torn or missing, in one message, and exits 2:
 /// a job array's failed tasks are resubmitted at once.
 #[test]

@@ -41,6 +41,7 @@ mod regression_gate;
 mod robot_fit;
 mod sensor_dynamics;
 mod sensor_fit;
+mod slurm;
 mod special_files;
 mod stats_scipy;
 mod training_draws;

@@ -125,6 +125,7 @@ fn the_gp_uses_the_odour_in_the_tunnel_and_on_the_robot() {
         master_seed: 0,
         jobs: None,
         shard: Shard::WHOLE,
+        shard_from: None,
         out: tmp.path().join("tunnel"),
     })
     .unwrap();
@@ -197,6 +198,7 @@ fn every_training_draw_uses_the_odour_in_the_tunnel() {
             master_seed: 0,
             jobs: None,
             shard: Shard::WHOLE,
+            shard_from: None,
             out: d.dir.join("tunnel"),
         })
         .unwrap()

@@ -36,6 +36,7 @@ fn spec(arena: &Path, out: &Path, jobs: usize, odour: OdourMode) -> TunnelSpec {
         master_seed: 3,
         jobs: Some(jobs),
         shard: cpt_arena::experiment::batch::Shard::WHOLE,
+        shard_from: None,
         out: out.to_path_buf(),
     }
 }
