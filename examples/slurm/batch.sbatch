@@ -20,10 +20,12 @@ ARENA=${ARENA:-arenas/robot-open.toml}
 CONTROLLER=${CONTROLLER:-gp}
 TRIALS=${TRIALS:-10000}
 SEED=${SEED:-1}
+MODEL=${MODEL:-}   # the GP model file (default: the shipped robots/moth-gp.json)
 
 if [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
   exec "$CPT_ARENA" batch --arena "$ARENA" --controller "$CONTROLLER" --trials "$TRIALS" \
-    --seed "$SEED" --shard slurm --resume --out "$RUNS/shard-$SLURM_ARRAY_TASK_ID"
+    --seed "$SEED" ${MODEL:+--model "$MODEL"} --shard slurm --resume \
+    --out "$RUNS/shard-$SLURM_ARRAY_TASK_ID"
 else
   exec "$CPT_ARENA" merge "$RUNS"/shard-* --out "$RUNS/all"
 fi

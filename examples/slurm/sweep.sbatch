@@ -22,9 +22,10 @@ CONTROLLER=${CONTROLLER:-gp}
 SCALES=${SCALES:-10,20,30,40}
 TRIALS=${TRIALS:-1000}
 SEED=${SEED:-1}
+MODEL=${MODEL:-}   # the GP model file (default: the shipped robots/moth-gp.json)
 
 args=(sweep --arena "$ARENA" --controller "$CONTROLLER" --scale "$SCALES" --trials "$TRIALS"
-  --seed "$SEED")
+  --seed "$SEED" ${MODEL:+--model "$MODEL"})
 if [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
   exec "$CPT_ARENA" "${args[@]}" --shard slurm --out "$RUNS/shard-$SLURM_ARRAY_TASK_ID"
 else

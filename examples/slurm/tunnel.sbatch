@@ -19,8 +19,9 @@ RUNS=${RUNS:-runs/tunnel}
 TUNNEL_ENV=${TUNNEL_ENV:-both}
 TRIALS=${TRIALS:-1000}
 SEED=${SEED:-0}
+MODEL=${MODEL:-}   # the GP model file (default: the shipped robots/moth-gp.json)
 
-args=(tunnel --env "$TUNNEL_ENV" --trials "$TRIALS" --seed "$SEED")
+args=(tunnel --env "$TUNNEL_ENV" --trials "$TRIALS" --seed "$SEED" ${MODEL:+--model "$MODEL"})
 if [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
   exec "$CPT_ARENA" "${args[@]}" --shard slurm --out "$RUNS/shard-$SLURM_ARRAY_TASK_ID"
 else

@@ -98,6 +98,8 @@ fn free_port() -> u16 {
 struct Cluster {
     dir: tempfile::TempDir,
     conf: PathBuf,
+    /// slurmctld's and slurmd's ports.
+    ports: [u16; 2],
 }
 
 impl Cluster {
@@ -141,6 +143,7 @@ impl Cluster {
         let socket = d.join("munge/socket");
         let p = |s: &str| d.join(s).display().to_string();
         let conf = d.join("slurm.conf");
+        let ports = [free_port(), free_port()];
         let text = format!(
             "# A one-node cluster for cpt-arena's tests: localhost only, everything under {dir}.
 ClusterName=cptarena
@@ -173,8 +176,8 @@ NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} State=UNKNOWN
 PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP
 ",
             dir = d.display(),
-            ctld_port = free_port(),
-            d_port = free_port(),
+            ctld_port = ports[0],
+            d_port = ports[1],
             socket = socket.display(),
             state = p("state"),
             spool = p("spool"),
@@ -184,7 +187,7 @@ PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP
             d_log = p("log/slurmd.log"),
         );
         std::fs::write(&conf, text).map_err(|e| e.to_string())?;
-        let cluster = Cluster { dir, conf };
+        let cluster = Cluster { dir, conf, ports };
 
         let munged = Command::new(program("munged").unwrap())
             .arg("--force")
@@ -224,11 +227,46 @@ PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP
             }
             std::thread::sleep(Duration::from_millis(200));
         }
+        cluster.listening_on_localhost_only()?;
         eprintln!(
             "slurm: node {host} idle {:.1} s after the daemons' start",
             start.elapsed().as_secs_f64()
         );
         Ok(cluster)
+    }
+
+    /// The daemons' listening sockets, from the kernel's table: each on 127.0.0.1, none on
+    /// another address.
+    fn listening_on_localhost_only(&self) -> Result<(), String> {
+        let mut seen = Vec::new();
+        for table in ["/proc/net/tcp", "/proc/net/tcp6"] {
+            let text = std::fs::read_to_string(table).unwrap_or_default();
+            for line in text.lines().skip(1) {
+                let f: Vec<&str> = line.split_whitespace().collect();
+                // local address ADDR:PORT (hex), state 0A = LISTEN
+                let (Some(local), Some(&"0A")) = (f.get(1), f.get(3)) else {
+                    continue;
+                };
+                let Some((addr, port)) = local.split_once(':') else {
+                    continue;
+                };
+                let port = u16::from_str_radix(port, 16).unwrap_or(0);
+                if self.ports.contains(&port) {
+                    if addr != "0100007F" {
+                        return Err(format!(
+                            "port {port} listens on {addr} ({table}), not only on 127.0.0.1"
+                        ));
+                    }
+                    seen.push(port);
+                }
+            }
+        }
+        for port in self.ports {
+            if !seen.contains(&port) {
+                return Err(format!("nothing listens on 127.0.0.1:{port}"));
+            }
+        }
+        Ok(())
     }
 
     /// A command that talks to this cluster (SLURM_CONF), from the repository's root.
@@ -420,6 +458,32 @@ fn same_bytes(a: &Path, b: &Path) {
     );
 }
 
+/// The shipped model cut to its first 300 training rows (the same kernel and normalisation,
+/// not refitted), written into `dir`: what the scripts are tested with, the cluster's test
+/// being about shards and merges, not the model. A process prepares it in a fraction of the
+/// time the 1,500 rows take (their eigendecomposition, once per process, is the larger part
+/// of a short task in the test profile).
+fn cut_model(dir: &Path) -> PathBuf {
+    use cpt_arena::gp::{FitOptions, GpModel};
+    let shipped = GpModel::load(&root().join("robots/moth-gp.json")).unwrap();
+    let n = 300;
+    let opts = FitOptions {
+        initial: Some(shipped.kernel().clone()),
+        optimize: false,
+        ..FitOptions::default()
+    };
+    let cut = GpModel::fit(
+        &shipped.train_inputs()[..n * 4],
+        4,
+        &shipped.train_outputs()[..n * 2],
+        &opts,
+    )
+    .unwrap();
+    let path = dir.join("moth-gp-300.json");
+    cut.save(&path).unwrap();
+    path
+}
+
 const BATCH: [&str; 8] = [
     "--arena",
     "arenas/robot-open.toml",
@@ -449,13 +513,25 @@ fn sweep_args(trials: &str) -> Vec<&str> {
 }
 
 /// The sweep as a 4-task array (`submit.sh sweep`) and locally: the same `sweep.csv`.
-fn sweep_as_array(cluster: &Cluster, tmp: &Path, trials: &str, limit: Duration) {
+/// `model`: the GP model file (None: the shipped one).
+fn sweep_as_array(
+    cluster: &Cluster,
+    tmp: &Path,
+    trials: &str,
+    model: Option<&str>,
+    limit: Duration,
+) {
     let runs = tmp.join("sweep");
-    let env = [("TRIALS", trials), ("SCALES", "10,20,30,40"), ("SEED", "1")];
+    let mut env = vec![("TRIALS", trials), ("SCALES", "10,20,30,40"), ("SEED", "1")];
+    let mut local = Command::new(bin());
+    local.args(sweep_args(trials));
+    if let Some(m) = model {
+        env.push(("MODEL", m));
+        local.args(["--model", m]);
+    }
     let submitted = cluster.script("submit.sh", "sweep", &runs, &env);
     ok(&submitted, "submit.sh sweep");
-    let local = Command::new(bin())
-        .args(sweep_args(trials))
+    let local = local
         .args(["--jobs", "1", "--out"])
         .arg(tmp.join("sweep-local"))
         .current_dir(root())
@@ -481,14 +557,16 @@ fn job_arrays_on_a_one_node_cluster_merge_to_the_bytes_of_one_local_run() {
     };
     let tmp = tempfile::tempdir().unwrap();
     let tmp = tmp.path();
-    let env = [("TRIALS", "40"), ("SEED", "1")];
+    let model = cut_model(tmp);
+    let model = model.to_str().unwrap();
+    let env = [("TRIALS", "40"), ("SEED", "1"), ("MODEL", model)];
 
     // The reference: the batch on one machine, run while the array runs.
     let local_dir = tmp.join("local");
     let local = Command::new(bin())
         .arg("batch")
         .args(BATCH)
-        .args(["--jobs", "1", "--out"])
+        .args(["--model", model, "--jobs", "1", "--out"])
         .arg(&local_dir)
         .current_dir(root())
         .stdout(Stdio::null())
@@ -591,7 +669,7 @@ fn job_arrays_on_a_one_node_cluster_merge_to_the_bytes_of_one_local_run() {
         test_start.elapsed().as_secs_f64()
     );
     // 3. A sweep of 4 points as a job array and its merge: the local sweep's sweep.csv.
-    sweep_as_array(&cluster, tmp, "20", Duration::from_secs(120));
+    sweep_as_array(&cluster, tmp, "20", Some(model), Duration::from_secs(120));
     eprintln!(
         "slurm: sweep merged at {:.0} s",
         test_start.elapsed().as_secs_f64()
@@ -605,12 +683,13 @@ fn job_arrays_on_a_one_node_cluster_merge_to_the_bytes_of_one_local_run() {
         ("TRIALS", "4"),
         ("SEED", "0"),
         ("SHARDS", "2"),
+        ("MODEL", model),
     ];
     let submitted = cluster.script("submit.sh", "tunnel", &runs, &env);
     ok(&submitted, "submit.sh tunnel");
     let local = Command::new(bin())
         .args(["tunnel", "--env", "open", "--trials", "4", "--seed", "0"])
-        .args(["--jobs", "1", "--out"])
+        .args(["--model", model, "--jobs", "1", "--out"])
         .arg(tmp.join("tunnel-local"))
         .current_dir(root())
         .output()
@@ -640,5 +719,5 @@ fn a_4x200_sweep_as_a_job_array_equals_the_local_sweep() {
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
-    sweep_as_array(&cluster, tmp.path(), "200", Duration::from_secs(1200));
+    sweep_as_array(&cluster, tmp.path(), "200", None, Duration::from_secs(1200));
 }
