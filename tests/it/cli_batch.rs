@@ -75,7 +75,7 @@ fn jobs_and_shards_give_the_same_rows() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("2/4, 3/4"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("shards 2, 3 of 4 are missing"), "{}", stderr(&o));
 }
 
 /// `command` (batch or sweep) of casting in robot-open, slow enough to be interrupted.
@@ -990,7 +990,7 @@ fn a_sweep_in_shards_merges_to_the_local_sweep() {
     let o = sweep(&d("merged"), &["--merge", &d("s0")], &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("1/2") && err.contains("missing"), "{err}");
+    assert!(err.contains("shard 1 of 2 is missing"), "{err}");
     assert!(!dir.path().join("merged/points/p000/trials.jsonl").exists());
     let o = sweep(&d("merged"), &["--merge", &d("s0"), &d("s1")], &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -1078,7 +1078,7 @@ fn merge_names_every_unfinished_torn_or_missing_shard_at_once() {
         "{err}"
     );
     assert!(
-        err.contains("shards 2/4, 3/4 of 4 are missing or unreadable"),
+        err.contains("shards 2, 3 of 4 are missing or unreadable"),
         "{err}"
     );
 }

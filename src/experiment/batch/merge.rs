@@ -33,13 +33,22 @@ pub enum MergeError {
         problems: Vec<String>,
     },
     /// Some shards of the batch were not given.
-    #[error("shards {missing} of {count} are missing")]
+    #[error("{}", missing_words(missing, *count))]
     Missing {
-        /// The missing shard numbers, comma-separated.
+        /// The missing shard numbers, comma-separated (`all` when no shard was readable).
         missing: String,
         /// K, the number of shards.
         count: u64,
     },
+}
+
+/// "shard 1 of 4 is missing", "shards 1, 3 of 4 are missing".
+fn missing_words(missing: &str, count: u64) -> String {
+    match (missing, missing.contains(',')) {
+        ("all", _) => "no shard was given".into(),
+        (_, false) => format!("shard {missing} of {count} is missing"),
+        (_, true) => format!("shards {missing} of {count} are missing"),
+    }
 }
 
 /// Merges the shard directories of one batch into `out`: the same `experiment.json`,
@@ -151,12 +160,16 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Summary, MergeError>
     let count = first_count.unwrap_or(1);
     let missing: Vec<String> = (0..count)
         .filter(|i| !seen.contains_key(i))
-        .map(|i| format!("{i}/{count}"))
+        .map(|i| i.to_string())
         .collect();
     if !broken.is_empty() {
         if !missing.is_empty() {
+            let (shards, are) = match missing.len() {
+                1 => ("shard", "is"),
+                _ => ("shards", "are"),
+            };
             broken.push(format!(
-                "  shards {} of {count} are missing or unreadable",
+                "  {shards} {} of {count} {are} missing or unreadable",
                 missing.join(", ")
             ));
         }
