@@ -8,7 +8,7 @@ cd "$(dirname "$0")"
 secs=${1:-600}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(arena robot recording model cli)
+[ ${#targets[@]} -eq 0 ] && targets=(arena robot recording model cli urdf replay array_record protocol)
 for t in "${targets[@]}"; do
     mkdir -p "/tmp/fuzz-work/$t"
     start=$(date -u +%s)

@@ -14,7 +14,11 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(p) = model.predict(&x) {
             for k in 0..p.mean.len() {
                 assert!(p.mean[k].is_finite(), "mean {k} = {}", p.mean[k]);
-                assert!(p.std[k].is_finite() && p.std[k] >= 0.0, "std {k} = {}", p.std[k]);
+                assert!(
+                    p.std[k].is_finite() && p.std[k] >= 0.0,
+                    "std {k} = {}",
+                    p.std[k]
+                );
             }
         }
     }

@@ -11,5 +11,10 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(rest) else {
         return;
     };
-    let _ = Recording::parse_csv(text, Path::new("fuzz.csv"), usize::from(n % 64), "fuzz-arena");
+    let _ = Recording::parse_csv(
+        text,
+        Path::new("fuzz.csv"),
+        usize::from(n % 64),
+        "fuzz-arena",
+    );
 });

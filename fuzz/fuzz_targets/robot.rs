@@ -12,7 +12,9 @@ fuzz_target!(|data: &[u8]| {
     let Ok(params) = RobotParams::from_toml_str(toml, Path::new("fuzz.toml")) else {
         return;
     };
-    if let Ok(robot) = Robot::from_parts(urdf, Path::new("fuzz.urdf"), params, Path::new("fuzz.toml")) {
+    if let Ok(robot) =
+        Robot::from_parts(urdf, Path::new("fuzz.urdf"), params, Path::new("fuzz.toml"))
+    {
         let _ = robot.drive();
         let _ = robot.feedforward();
         let _ = robot.max_forward_speed_mps();

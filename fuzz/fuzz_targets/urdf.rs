@@ -14,7 +14,12 @@ fuzz_target!(|data: &[u8]| {
     };
     let params = RobotParams::from_toml_str(PARAMS, Path::new("mecanum.toml"))
         .expect("the shipped robot TOML loads");
-    if let Ok(robot) = Robot::from_parts(urdf, Path::new("fuzz.urdf"), params, Path::new("mecanum.toml")) {
+    if let Ok(robot) = Robot::from_parts(
+        urdf,
+        Path::new("fuzz.urdf"),
+        params,
+        Path::new("mecanum.toml"),
+    ) {
         let _ = robot.drive();
         let _ = robot.feedforward();
         let _ = robot.max_omnidirectional_speed_mps();

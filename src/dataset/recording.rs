@@ -500,9 +500,23 @@ impl ArrayRecord {
         arena: &str,
     ) -> Result<ArrayRecord, DatasetError> {
         let text = crate::util::read_input(path).map_err(|e| DatasetError::io(path, e))?;
+        ArrayRecord::parse_csv(&text, path, expected_sensors, arena)
+    }
+
+    /// Parses an array record's text as [`ArrayRecord::read_csv`] reads it (`path` names it in
+    /// errors).
+    ///
+    /// # Errors
+    /// As [`ArrayRecord::read_csv`], but for the file's reading.
+    pub fn parse_csv(
+        text: &str,
+        path: &Path,
+        expected_sensors: usize,
+        arena: &str,
+    ) -> Result<ArrayRecord, DatasetError> {
         let mut rec = ArrayRecord::new(expected_sensors);
         parse_rows(
-            &text,
+            text,
             path,
             expected_sensors,
             arena,

@@ -201,7 +201,15 @@ fn bad(path: &Path, problem: impl std::fmt::Display) -> ViewError {
 /// # Errors
 /// An unreadable or malformed file, another format, a newer version.
 pub fn read_replay(path: &Path) -> Result<Replay, ViewError> {
-    let replay: Replay = serde_json::from_str(&read(path)?).map_err(|e| bad(path, e))?;
+    parse_replay(&read(path)?, path)
+}
+
+/// Parses a `replay.json`'s text as [`read_replay`] reads it (`path` names it in errors).
+///
+/// # Errors
+/// A malformed replay, another format, a newer version.
+pub fn parse_replay(text: &str, path: &Path) -> Result<Replay, ViewError> {
+    let replay: Replay = serde_json::from_str(text).map_err(|e| bad(path, e))?;
     if replay.format != REPLAY_FORMAT || replay.version > REPLAY_VERSION {
         return Err(bad(
             path,
@@ -213,6 +221,11 @@ pub fn read_replay(path: &Path) -> Result<Replay, ViewError> {
     }
     replay.check().map_err(|e| bad(path, e))?;
     Ok(replay)
+}
+
+/// The self-contained page `view` writes for one trial's replay (as for a run directory).
+pub fn replay_page(replay: &Replay) -> String {
+    page::trial_page(replay, None)
 }
 
 fn write_run_view(dir: &Path, out: &Path) -> Result<ViewReport, ViewError> {

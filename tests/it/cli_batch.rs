@@ -75,7 +75,11 @@ fn jobs_and_shards_give_the_same_rows() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("shards 2, 3 of 4 are missing"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shards 2, 3 of 4 are missing"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// `command` (batch or sweep) of casting in robot-open, slow enough to be interrupted.

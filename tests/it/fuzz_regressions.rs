@@ -127,3 +127,82 @@ fn command_lines_give_clap_errors() {
         });
     }
 }
+
+#[test]
+fn replay_inputs_give_typed_errors_or_a_page() {
+    for (path, bytes) in inputs("replay") {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || {
+            match cpt_arena::view::parse_replay(&text, Path::new("replay.json")) {
+                Ok(replay) => {
+                    let page = cpt_arena::view::replay_page(&replay);
+                    assert!(page.starts_with("<!DOCTYPE html>"));
+                }
+                Err(e) => assert!(e.to_string().contains("replay.json"), "{e}"),
+            }
+        });
+    }
+}
+
+#[test]
+fn array_record_inputs_give_typed_errors_or_finite_fields() {
+    use cpt_arena::dataset::interp::InterpOptions;
+    use cpt_arena::dataset::recording::ArrayRecord;
+    use cpt_arena::odour::{MeanField, ReplayField};
+    use cpt_arena::trial::OdourField;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let arena = Arena::load(root.join("arenas/tunnel-open.toml")).unwrap();
+    let positions = arena
+        .sensor_array
+        .as_ref()
+        .unwrap()
+        .with_wall_rows([arena.field.y_min_m, arena.field.y_max_m])
+        .positions();
+    for (path, bytes) in inputs("array_record") {
+        let Some((&n, rest)) = bytes.split_first() else {
+            continue;
+        };
+        let text = String::from_utf8_lossy(rest).into_owned();
+        let sensors = if n % 2 == 0 {
+            positions.len()
+        } else {
+            usize::from(n % 64)
+        };
+        let file = Path::new("fuzz.csv");
+        no_panic(&path, || {
+            match ArrayRecord::parse_csv(&text, file, sensors, &arena.name) {
+                Ok(record) => {
+                    if sensors != positions.len() || record.check_against(file, &arena).is_err() {
+                        return;
+                    }
+                    let opts = InterpOptions::default();
+                    if let Ok(mean) = MeanField::of(&positions, &record, &opts) {
+                        assert!(mean.volts(0.0, 0.5, 0.0).is_finite());
+                    }
+                    if record.len() <= 64
+                        && let Ok(replay) = ReplayField::fit(&positions, &record, &opts)
+                    {
+                        assert!(replay.volts(0.5, 0.5, 0.0).is_finite());
+                    }
+                }
+                Err(e) => assert!(e.to_string().contains("fuzz.csv"), "{e}"),
+            }
+        });
+    }
+}
+
+#[test]
+fn protocol_replies_give_one_line_reasons_or_finite_commands() {
+    use cpt_arena::controller::external::protocol::{parse_command, to_body_velocity};
+    for (path, bytes) in inputs("protocol") {
+        let line = String::from_utf8_lossy(&bytes).into_owned();
+        no_panic(&path, || match parse_command(&line) {
+            Ok(cmd) => {
+                if let Ok(v) = to_body_velocity(&cmd, 1.0, 0.4) {
+                    assert!(v.vx_mps.is_finite() && v.vy_mps.is_finite() && v.wz_radps.is_finite());
+                }
+            }
+            Err(reason) => assert!(!reason.contains('\n'), "{reason}"),
+        });
+    }
+}
