@@ -170,22 +170,7 @@ fn the_gp_client_runs_a_trial_and_a_batch() {
 #[test]
 fn the_gp_client_predicts_what_the_built_in_model_predicts() {
     let tmp = tempfile::tempdir().unwrap();
-    let shipped = GpModel::load(&root().join("robots/moth-gp.json")).unwrap();
-    let n = 300;
-    let opts = FitOptions {
-        initial: Some(shipped.kernel().clone()),
-        optimize: false,
-        ..FitOptions::default()
-    };
-    let cut = GpModel::fit(
-        &shipped.train_inputs()[..n * 4],
-        4,
-        &shipped.train_outputs()[..n * 2],
-        &opts,
-    )
-    .unwrap();
-    let model_path = tmp.path().join("moth-gp-300.json");
-    cut.save(&model_path).unwrap();
+    let model_path = crate::support::gp::shipped_model_cut(300, tmp.path());
     let mut model = GpModel::load(&model_path).unwrap();
     let inputs: Vec<[f64; 4]> = vec![
         [0.1221, 0.1221, 0.1221, 0.1221],

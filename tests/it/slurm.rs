@@ -464,24 +464,7 @@ fn same_bytes(a: &Path, b: &Path) {
 /// time the 1,500 rows take (their eigendecomposition, once per process, is the larger part
 /// of a short task in the test profile).
 fn cut_model(dir: &Path) -> PathBuf {
-    use cpt_arena::gp::{FitOptions, GpModel};
-    let shipped = GpModel::load(&root().join("robots/moth-gp.json")).unwrap();
-    let n = 300;
-    let opts = FitOptions {
-        initial: Some(shipped.kernel().clone()),
-        optimize: false,
-        ..FitOptions::default()
-    };
-    let cut = GpModel::fit(
-        &shipped.train_inputs()[..n * 4],
-        4,
-        &shipped.train_outputs()[..n * 2],
-        &opts,
-    )
-    .unwrap();
-    let path = dir.join("moth-gp-300.json");
-    cut.save(&path).unwrap();
-    path
+    crate::support::gp::shipped_model_cut(300, dir)
 }
 
 const BATCH: [&str; 8] = [
