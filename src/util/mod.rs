@@ -45,15 +45,33 @@ pub fn check_name(name: &str) -> Result<(), String> {
 }
 
 /// Input text for a message, cut to its first [`EXCERPT_CHARS`] characters (with the total
-/// length said) so that a 200 kB field is never echoed whole.
+/// length said) so that a 200 kB field is never echoed whole, and on one line: a control
+/// character (a line break, a carriage return, a tab) is written as its escape (`\n`).
 pub fn excerpt(text: &str) -> String {
     let n = text.chars().count();
     if n <= EXCERPT_CHARS {
-        text.to_string()
+        one_line(text)
     } else {
         let head: String = text.chars().take(EXCERPT_CHARS).collect();
-        format!("{head}... ({n} characters)")
+        format!("{}... ({n} characters)", one_line(&head))
     }
+}
+
+/// `text` with every control character written as its escape (`\n`, `\r`, `\t`,
+/// `\u{1b}`): a message that quotes it stays one line.
+pub fn one_line(text: &str) -> String {
+    if !text.chars().any(char::is_control) {
+        return text.to_string();
+    }
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// [`excerpt`], quoted.

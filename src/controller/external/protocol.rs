@@ -198,6 +198,11 @@ pub fn to_body_velocity(
 /// A one-line reason naming what is wrong: not JSON (with NaN and Infinity named, which JSON
 /// cannot hold), another message type, a missing or unknown field.
 pub fn parse_command(line: &str) -> Result<CommandMsg, String> {
+    // A field name or a type decoded from the line may hold a line break (`\n` in JSON).
+    parse_command_text(line).map_err(|reason| crate::util::one_line(&reason))
+}
+
+fn parse_command_text(line: &str) -> Result<CommandMsg, String> {
     let shown = crate::util::excerpt(line.trim_end());
     let value: serde_json::Value = match serde_json::from_str(line) {
         Ok(v) => v,
