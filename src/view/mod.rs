@@ -67,6 +67,14 @@ pub enum ViewError {
         /// The trials it has, as text.
         range: String,
     },
+    /// `--trial` given for a run directory, which holds one trial: its page is the run's.
+    #[error("--trial {trial}: {} is a run (one trial, drawn on its page); --trial picks trials of a batch", dir.display())]
+    TrialOfARun {
+        /// The run directory.
+        dir: PathBuf,
+        /// The first trial asked for.
+        trial: u64,
+    },
     /// A file is not what it should be.
     #[error("{}: {problem}", path.display())]
     Bad {
@@ -150,6 +158,12 @@ pub fn write_view(dir: &Path, options: &ViewOptions) -> Result<ViewReport, ViewE
     let out = options.out.clone().unwrap_or_else(|| dir.join("view.html"));
     refuse_to_replace(&out)?;
     if dir.join("trial.json").is_file() {
+        if let Some(&trial) = options.trials.first() {
+            return Err(ViewError::TrialOfARun {
+                dir: dir.to_path_buf(),
+                trial,
+            });
+        }
         write_run_view(dir, &out)
     } else if dir.join("experiment.json").is_file() {
         write_batch_view(dir, &out, options, &mut OdourCache::new())

@@ -347,7 +347,7 @@ fn view_refuses_a_directory_it_cannot_show() {
 
 /// An output never eats an input: `view --out` pointed at a batch's own rows or experiment is
 /// refused and leaves the file as it was, a page written before is replaced, and `--trial`
-/// past the last trial is an error (exit 2), not a page without it.
+/// past the last trial, or for a run, is an error (exit 2), not a page without it.
 #[test]
 fn view_refuses_to_replace_an_input_and_a_trial_it_does_not_have() {
     let tmp = tempfile::tempdir().unwrap();
@@ -391,6 +391,14 @@ fn view_refuses_to_replace_an_input_and_a_trial_it_does_not_have() {
         "--out",
         r.to_str().unwrap(),
     ]));
+    // a run holds one trial: --trial is refused, not ignored
+    let o = run(&["view", r.to_str().unwrap(), "--trial", "5"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--trial 5") && err.contains("is a run"),
+        "{err}"
+    );
     let path = r.join("replay.json");
     let mut replay: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
