@@ -9,6 +9,19 @@
 //!
 //! `dLML/dtheta_p = 1/2 tr((A A^T - 2 K^-1) dK/dtheta_p)`, with
 //! `dK/dln c = c R`, `dK/dln l_k = c R o (x_k - x_k')^2 / l_k^2`, `dK/dln s = s I`.
+//!
+//! **Replicated inputs** (a row and its mirror image share their inputs; [`Replicates`]): with
+//! N rows on n distinct inputs, `a_i` rows at input i, `sigma = s + alpha + jitter`, the group
+//! means `ybar` and the within-group sums of squares `SS_k`, the N x N problem is exactly an
+//! n x n one on `C = c R + sigma diag(1 / a_i)` (Binois, Gramacy and Ludkovski 2018, section
+//! 3.1: K_N's span of the group indicators and its complement, where K_N is `sigma I`):
+//!
+//! `y_k^T K_N^-1 y_k = SS_k / sigma + ybar_k^T C^-1 ybar_k`,
+//! `ln det K_N = (N - n) ln sigma + sum_i ln a_i + ln det C`,
+//!
+//! and the gradient is the n x n one with `dC/dln s = s diag(1 / a_i)` plus
+//! `s (sum_k SS_k / sigma^2 - m (N - n) / sigma)` for the noise. For the mirrored training rows
+//! (N = 2n) that is an eighth of the flops of each evaluation.
 use std::cell::RefCell;
 
 use basin::{BoxConstraints, CostFunction, Executor, Gradient, LbfgsState, Lbfgsb};
@@ -24,7 +37,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::kernel::{Kernel, fill_train_matrix, map_columns, packed_offset, scale_inputs, sq_dist};
+use super::kernel::{
+    DIAGONAL_ALPHA, Kernel, fill_train_matrix, map_columns, packed_offset, scale_inputs, sq_dist,
+};
 use super::{GpError, N_OUTPUTS};
 
 /// How to fit. `Default` is scikit-learn's `GaussianProcessRegressor(kernel=C(1)*RBF(1)+White(1),
@@ -216,6 +231,82 @@ impl TrainSet {
     }
 }
 
+/// The training rows grouped by identical inputs (bit for bit, -0 and 0 alike), for the
+/// LML on the distinct inputs (module documentation). `None` from [`Replicates::of`] when every
+/// input is distinct.
+#[derive(Clone, Debug)]
+pub(crate) struct Replicates {
+    /// Distinct inputs.
+    pub n: usize,
+    /// Row-major n x d distinct inputs, in order of first appearance.
+    pub x: Vec<f64>,
+    /// `1 / a_i`: one over the number of rows at input i.
+    pub inv_count: Vec<f64>,
+    /// `sum_i ln a_i`.
+    pub ln_count_sum: f64,
+    /// n x 2 group means of the normalised outputs.
+    pub ybar: Mat<f64>,
+    /// Per output, the sum of squares of the normalised outputs about their group means.
+    pub within_ss: [f64; N_OUTPUTS],
+}
+
+impl Replicates {
+    /// Groups `ts`'s rows by their inputs; `None` when no input repeats.
+    pub fn of(ts: &TrainSet) -> Option<Self> {
+        let d = ts.d;
+        let mut index: std::collections::HashMap<Vec<u64>, usize> =
+            std::collections::HashMap::with_capacity(ts.n);
+        // the group of every row, groups numbered in order of first appearance
+        let mut group = Vec::with_capacity(ts.n);
+        let mut first = Vec::new();
+        for (i, row) in ts.x.chunks_exact(d).enumerate() {
+            let key: Vec<u64> = row.iter().map(|v| (v + 0.0).to_bits()).collect();
+            let next = first.len();
+            let g = *index.entry(key).or_insert(next);
+            if g == next {
+                first.push(i);
+            }
+            group.push(g);
+        }
+        let n = first.len();
+        if n == ts.n {
+            return None;
+        }
+        let mut count = vec![0usize; n];
+        let mut sum = vec![[0.0; N_OUTPUTS]; n];
+        for (i, &g) in group.iter().enumerate() {
+            count[g] += 1;
+            for (o, s) in sum[g].iter_mut().enumerate() {
+                *s += ts.yn[(i, o)];
+            }
+        }
+        let ybar = Mat::from_fn(n, N_OUTPUTS, |g, o| sum[g][o] / count[g] as f64);
+        let mut within_ss = [0.0; N_OUTPUTS];
+        for (i, &g) in group.iter().enumerate() {
+            for (o, ss) in within_ss.iter_mut().enumerate() {
+                let e = ts.yn[(i, o)] - ybar[(g, o)];
+                *ss += e * e;
+            }
+        }
+        Some(Self {
+            n,
+            x: first
+                .iter()
+                .flat_map(|&i| ts.x[i * d..(i + 1) * d].iter().copied())
+                .collect(),
+            inv_count: count.iter().map(|&a| 1.0 / a as f64).collect(),
+            ln_count_sum: count.iter().map(|&a| (a as f64).ln()).sum(),
+            ybar,
+            within_ss,
+        })
+    }
+}
+
+/// The order of the matrices an LML evaluation factors: the distinct inputs when they repeat.
+pub(crate) fn fit_dim(ts: &TrainSet, rep: Option<&Replicates>) -> usize {
+    rep.map_or(ts.n, |r| r.n)
+}
+
 fn not_finite(row: usize, column: String, v: f64) -> GpError {
     GpError::NotFinite {
         path: None,
@@ -230,11 +321,15 @@ fn not_finite(row: usize, column: String, v: f64) -> GpError {
 const JITTERS: [f64; 8] = [0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4];
 
 /// Builds K for `kernel` in `k` and factors it in place (lower triangle = L), escalating the
-/// jitter when K is not numerically positive definite. Returns the jitter added.
+/// jitter when K is not numerically positive definite. Returns the jitter added. With
+/// `inv_count` (replicated inputs), the matrix is the distinct inputs' `C`: the diagonal is
+/// `c + (s + alpha + jitter) / a_i`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn factor_in_place(
     z: &[f64],
     d: usize,
     kernel: &Kernel,
+    inv_count: Option<&[f64]>,
     k: &mut Mat<f64>,
     mut r_packed: Option<&mut [f64]>,
     par: Par,
@@ -254,6 +349,12 @@ pub(crate) fn factor_in_place(
             r_packed.as_deref_mut(),
             par,
         );
+        if let Some(w) = inv_count {
+            let sigma = kernel.noise_level + DIAGONAL_ALPHA + jitter;
+            for (j, w) in w.iter().enumerate() {
+                k[(j, j)] = kernel.constant + sigma * w;
+            }
+        }
         let ok = llt::factor::cholesky_in_place(
             k.as_mut(),
             Default::default(),
@@ -308,31 +409,60 @@ impl Workspace {
 }
 
 /// Log marginal likelihood of `kernel` on `ts` and, when `grad` is given, its gradient with
-/// respect to `kernel.theta()`. Returns `(lml, jitter)`.
+/// respect to `kernel.theta()`. Returns `(lml, jitter)`. With `rep` (the rows' replicated
+/// inputs, [`Replicates::of`]) the work is on the distinct inputs (module documentation); `ws`
+/// is sized by [`fit_dim`].
 pub(crate) fn log_marginal_likelihood(
     ts: &TrainSet,
+    rep: Option<&Replicates>,
     kernel: &Kernel,
     ws: &mut Workspace,
     par: Par,
     grad: Option<&mut [f64]>,
 ) -> Result<(f64, f64), GpError> {
-    let (n, d) = (ts.n, ts.d);
+    let (n, d) = (fit_dim(ts, rep), ts.d);
+    let (x, yn) = match rep {
+        Some(r) => (&r.x[..], r.ybar.as_ref()),
+        None => (&ts.x[..], ts.yn.as_ref()),
+    };
+    let inv_count = rep.map(|r| &r.inv_count[..]);
     let inv = kernel.inverse_scales(d);
-    let z = scale_inputs(&ts.x, &inv);
+    let z = scale_inputs(x, &inv);
     let stack = MemStack::new(&mut ws.mem);
-    let jitter = factor_in_place(&z, d, kernel, &mut ws.k, Some(&mut ws.r), par, stack)?;
+    let jitter = factor_in_place(
+        &z,
+        d,
+        kernel,
+        inv_count,
+        &mut ws.k,
+        Some(&mut ws.r),
+        par,
+        stack,
+    )?;
     let l = ws.k.as_ref();
-    let a = solve_alpha(l, ts.yn.as_ref(), par);
+    let a = solve_alpha(l, yn, par);
     let m = N_OUTPUTS as f64;
     let mut fit = 0.0;
     for k in 0..N_OUTPUTS {
         for i in 0..n {
-            fit += ts.yn[(i, k)] * a[(i, k)];
+            fit += yn[(i, k)] * a[(i, k)];
         }
     }
     let log_det_half: f64 = (0..n).map(|i| l[(i, i)].ln()).sum();
-    let lml =
-        -0.5 * fit - m * log_det_half - 0.5 * m * n as f64 * (2.0 * std::f64::consts::PI).ln();
+    let ln_2pi = (2.0 * std::f64::consts::PI).ln();
+    // the noise variance of every row, and the within-group parts of the replicated rows
+    let sigma = kernel.noise_level + DIAGONAL_ALPHA + jitter;
+    let lml = match rep {
+        None => -0.5 * fit - m * log_det_half - 0.5 * m * n as f64 * ln_2pi,
+        Some(r) => {
+            let extra = (ts.n - r.n) as f64;
+            let ss: f64 = r.within_ss.iter().sum();
+            -0.5 * (fit + ss / sigma)
+                - m * log_det_half
+                - 0.5 * m * (extra * sigma.ln() + r.ln_count_sum)
+                - 0.5 * m * ts.n as f64 * ln_2pi
+        }
+    };
 
     if let Some(g) = grad {
         llt::inverse::inverse(ws.kinv.as_mut(), l, par, stack);
@@ -350,7 +480,8 @@ pub(crate) fn log_marginal_likelihood(
             let rj = &r[packed_offset(n, j)..packed_offset(n, j) + (n - 1 - j)];
             // diagonal: R_jj = 1, distance 0
             let wjj = a0j * a0j + a1j * a1j - m * col[j];
-            acc[n_len + 1] = wjj;
+            // dC/dln s = s diag(1 / a_i) on the distinct inputs
+            acc[n_len + 1] = inv_count.map_or(wjj, |w| wjj * w[j]);
             acc[0] = wjj * c;
             for (t, i) in (j + 1..n).enumerate() {
                 let zi = &z[i * d..(i + 1) * d];
@@ -379,7 +510,14 @@ pub(crate) fn log_marginal_likelihood(
         for (gi, t) in g[..n_len + 1].iter_mut().zip(&tot) {
             *gi = 0.5 * t;
         }
-        g[n_len + 1] = 0.5 * kernel.noise_level * tot[n_len + 1];
+        let trace = match rep {
+            None => tot[n_len + 1],
+            Some(r) => {
+                let ss: f64 = r.within_ss.iter().sum();
+                tot[n_len + 1] + ss / (sigma * sigma) - m * (ts.n - r.n) as f64 / sigma
+            }
+        };
+        g[n_len + 1] = 0.5 * kernel.noise_level * trace;
     }
     Ok((lml, jitter))
 }
@@ -388,6 +526,7 @@ pub(crate) fn log_marginal_likelihood(
 /// evaluated, so a start that ends abnormally still yields its best hyperparameters.
 struct Objective<'a> {
     ts: &'a TrainSet,
+    rep: Option<&'a Replicates>,
     ws: &'a RefCell<Workspace>,
     par: Par,
     lower: Vec<f64>,
@@ -402,6 +541,7 @@ impl Objective<'_> {
         let mut g = vec![0.0; theta.len()];
         let (lml, jitter) = log_marginal_likelihood(
             self.ts,
+            self.rep,
             &kernel,
             &mut self.ws.borrow_mut(),
             self.par,
@@ -492,19 +632,21 @@ pub(crate) fn optimise(
     // inside (coarse-grained parallelism scales better than parallel N x N kernels on few
     // cores). Results are collected in start order, so the outcome does not depend on timing.
     let bounds = (&lower[..], &upper[..]);
+    let rep = Replicates::of(ts);
+    let (rep, dim) = (rep.as_ref(), fit_dim(ts, rep.as_ref()));
     let runs: Vec<(StartReport, f64)> = if !matches!(opts.par, Par::Seq) && starts.len() > 1 {
         starts
             .into_par_iter()
             .map(|start| {
-                let ws = RefCell::new(Workspace::new(ts.n, Par::Seq));
-                run_start(ts, &start, bounds, opts.max_iter, Par::Seq, &ws)
+                let ws = RefCell::new(Workspace::new(dim, Par::Seq));
+                run_start((ts, rep), &start, bounds, opts.max_iter, Par::Seq, &ws)
             })
             .collect()
     } else {
-        let ws = RefCell::new(Workspace::new(ts.n, opts.par));
+        let ws = RefCell::new(Workspace::new(dim, opts.par));
         starts
             .iter()
-            .map(|start| run_start(ts, start, bounds, opts.max_iter, opts.par, &ws))
+            .map(|start| run_start((ts, rep), start, bounds, opts.max_iter, opts.par, &ws))
             .collect()
     };
     let mut reports = Vec::with_capacity(runs.len());
@@ -542,7 +684,7 @@ pub(crate) fn optimise(
 /// One L-BFGS-B run from `start` (clipped into the bounds, as SciPy does). Returns its report
 /// and the largest jitter its evaluations needed.
 fn run_start(
-    ts: &TrainSet,
+    (ts, rep): (&TrainSet, Option<&Replicates>),
     start: &[f64],
     (lower, upper): (&[f64], &[f64]),
     max_iter: u64,
@@ -558,6 +700,7 @@ fn run_start(
     let start_jitter = RefCell::new(0.0);
     let problem = Objective {
         ts,
+        rep,
         ws,
         par,
         lower: lower.to_vec(),

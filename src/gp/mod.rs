@@ -7,7 +7,9 @@
 //! - Fit ([`fit`]): maximise the log marginal likelihood with its analytic gradient by L-BFGS-B
 //!   (`basin`, a port of the Fortran code SciPy uses, with SciPy's tolerances), from the
 //!   initial kernel plus seeded restarts uniform in log space; outputs normalised
-//!   (`normalize_y`); jitter escalation, reported, when K is not positive definite.
+//!   (`normalize_y`); jitter escalation, reported, when K is not positive definite. Rows that
+//!   share their inputs (a mirrored row and its image) are fitted on the distinct inputs, the
+//!   same likelihood in an n x n problem ([`fit`]'s "Replicated inputs").
 //! - Two outputs (dx, dy) share **one kernel** ([`GpModel`]), as scikit-learn does for a
 //!   two-column y.
 //! - Prediction ([`GpModel::predict_with`], allocation-free with a [`PredictScratch`]):

@@ -157,6 +157,7 @@ impl GpModel {
             &z_train,
             ts.d,
             &kernel,
+            None,
             &mut chol,
             None,
             par,
@@ -247,10 +248,13 @@ impl GpModel {
                 reason: "need one finite log value per hyperparameter",
             });
         }
-        let mut ws = fit::Workspace::new(self.ts.n, par);
+        // the same arithmetic as the fit: on the distinct inputs when they repeat
+        let rep = fit::Replicates::of(&self.ts);
+        let mut ws = fit::Workspace::new(fit::fit_dim(&self.ts, rep.as_ref()), par);
         let mut g = vec![0.0; theta.len()];
         let (lml, _) = fit::log_marginal_likelihood(
             &self.ts,
+            rep.as_ref(),
             &Kernel::from_theta_unchecked(theta),
             &mut ws,
             par,

@@ -242,3 +242,78 @@ fn exp_neg_is_within_two_ulp_of_std_exp() {
     assert!(worst <= 2.0, "{worst} ulp");
     assert_eq!(exp_neg(0.0), 1.0);
 }
+
+/// Rows with replicated inputs: each of 30 rows with its mirror image (dy -> -dy), and every
+/// fifth row a third time with its own outputs, as training sets hold them.
+fn replicated(d: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    let (x, y) = data(30, d, seed);
+    let (mut xr, mut yr) = (Vec::new(), Vec::new());
+    for (i, (xi, yi)) in x.chunks_exact(d).zip(y.chunks_exact(2)).enumerate() {
+        xr.extend_from_slice(xi);
+        yr.extend_from_slice(yi);
+        xr.extend_from_slice(xi);
+        yr.extend_from_slice(&[yi[0], -yi[1]]);
+        if i % 5 == 0 {
+            xr.extend_from_slice(xi);
+            yr.extend_from_slice(&[yi[0] + 0.3, 0.2 * yi[1]]);
+        }
+    }
+    (xr, yr)
+}
+
+#[test]
+fn replicated_inputs_give_the_lml_and_gradient_of_all_rows() {
+    let d = 3;
+    let (x, y) = replicated(d, 5);
+    let ts = fit::TrainSet::new(x, d, y, true).unwrap();
+    let rep = fit::Replicates::of(&ts).expect("the inputs repeat");
+    assert_eq!((ts.n, rep.n), (66, 30));
+    for theta in [
+        vec![0.2, -0.3, -2.0],
+        vec![-1.0, 0.8, 0.5],
+        vec![-0.5, 0.1, 0.4, -0.6, -3.0],
+    ] {
+        let kernel = Kernel::from_theta(&theta).unwrap();
+        let eval = |r: Option<&fit::Replicates>| {
+            let mut ws = fit::Workspace::new(fit::fit_dim(&ts, r), Par::Seq);
+            let mut g = vec![0.0; theta.len()];
+            let (lml, _) =
+                fit::log_marginal_likelihood(&ts, r, &kernel, &mut ws, Par::Seq, Some(&mut g))
+                    .unwrap();
+            (lml, g)
+        };
+        let (direct, gd) = eval(None);
+        let (distinct, gr) = eval(Some(&rep));
+        assert!(
+            (direct - distinct).abs() <= 1e-11 * direct.abs(),
+            "theta {theta:?}: LML {direct} on all rows, {distinct} on the distinct inputs"
+        );
+        for (p, (a, b)) in gd.iter().zip(&gr).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                "theta {theta:?} p {p}: gradient {a} on all rows, {b} on the distinct inputs"
+            );
+        }
+    }
+    // distinct inputs take the direct path
+    let (x, y) = data(20, d, 6);
+    let ts = fit::TrainSet::new(x, d, y, true).unwrap();
+    assert!(fit::Replicates::of(&ts).is_none());
+}
+
+#[test]
+fn a_fit_on_replicated_inputs_reaches_the_likelihood_of_all_rows() {
+    let d = 2;
+    let (x, y) = replicated(d, 7);
+    let model = GpModel::fit(&x, d, &y, &FitOptions::default()).unwrap();
+    let best = model.fit_report().unwrap().starts[0]
+        .log_marginal_likelihood
+        .unwrap();
+    // the model's own LML comes from its N x N factor
+    let own = model.log_marginal_likelihood();
+    assert!((own - best).abs() <= 1e-10 * own.abs(), "{own} {best}");
+    // and the optimum is one: the gradient vanishes there (within L-BFGS-B's tolerance)
+    let theta = model.kernel().theta();
+    let (_, g) = model.log_marginal_likelihood_at(&theta, Par::Seq).unwrap();
+    assert!(g.iter().all(|g| g.abs() < 1e-3), "{g:?}");
+}
