@@ -39,7 +39,58 @@
     add(svg, "text", { x: L + W + 8, y: y + 4, "font-size": 12 }, label);
   });
   document.getElementById("rates").appendChild(svg);
+
+  // A run over training draws: per cell, one dot per draw on the spread over the draws.
+  const groups = D.groups || [];
+  let dots = 0;
+  if (groups.length > 0) {
+    const gH = 38;
+    const g = document.createElementNS(NS, "svg");
+    g.setAttribute("width", L + W + 380);
+    g.setAttribute("height", T + gH * groups.length + 10);
+    for (let p = 0; p <= 100; p += 20) {
+      const x = L + W * p / 100;
+      add(g, "line", { x1: x, x2: x, y1: T - 6, y2: T + gH * groups.length, stroke: "#ddd" });
+      add(g, "text", { x: x - 10, y: T - 10, "font-size": 11 }, p + " %");
+    }
+    groups.forEach(function (c, k) {
+      const y = T + gH * k + gH / 2;
+      const s = c.spread;
+      const X = function (r) { return L + W * r; };
+      add(g, "text", { x: 4, y: y + 4, "font-size": 12 }, c.cell + " (" + c.controller + ")");
+      add(g, "line", { x1: X(s.rate_min), x2: X(s.rate_max), y1: y, y2: y, stroke: "#999" });
+      add(g, "rect", { x: X(s.rate_q1), y: y - 7, width: Math.max(1, X(s.rate_q3) - X(s.rate_q1)),
+        height: 14, fill: "#cfe2f3", stroke: "#4575b4" });
+      add(g, "line", { x1: X(s.rate_median), x2: X(s.rate_median), y1: y - 9, y2: y + 9,
+        stroke: "#000", "stroke-width": 2 });
+      c.draws.forEach(function (d, j) {
+        // spread the dots of equal rates apart vertically, so every draw stays visible
+        const dy = (j - (c.draws.length - 1) / 2) * Math.min(3, 12 / Math.max(1, c.draws.length));
+        const a = add(g, "a", { href: d.page });
+        add(a, "circle", { class: "draw-dot", cx: X(d.rate), cy: y + dy, r: 4, fill: "#1a9850",
+          "fill-opacity": 0.8, stroke: "#fff" });
+        add(a, "title", {}, "draw " + d.draw + ": " + d.successes + "/" + d.n + " = " + pct(d.rate));
+        dots += 1;
+      });
+      const nd = c.draws.length;
+      const first = nd === 1 ? "1 draw: " + pct(s.rate_median) : nd + " draws: median " +
+        pct(s.rate_median) + " (range " + pct(s.rate_min) + " to " + pct(s.rate_max) + ")";
+      let second = "pooled " + pct(s.pooled_rate) + " (" + pct(s.pooled_ci95[0]) + " to " +
+        pct(s.pooled_ci95[1]) + ")";
+      if (c.paper) {
+        const px = X(c.paper[1]);
+        add(g, "path", { d: "M" + px + " " + (y - 6) + " l5 6 l-5 6 l-5 -6 z", fill: "#d73027" },
+          undefined);
+        const inside = c.paper[1] >= s.rate_min && c.paper[1] <= s.rate_max;
+        second += "; " + c.paper[0] + (inside ? ", inside the range" : ", outside the range");
+      }
+      add(g, "text", { x: L + W + 8, y: y - 2, "font-size": 12 }, first);
+      add(g, "text", { x: L + W + 8, y: y + 12, "font-size": 11, fill: "#555" }, second);
+    });
+    document.getElementById("draws").appendChild(g);
+  }
   const notes = document.getElementById("notes");
   D.notes.forEach(function (n) { notes.appendChild(el("p", {}, n)); });
-  ready("batches " + D.batches.length);
+  ready("batches " + D.batches.length +
+    (groups.length > 0 ? "; over draws: " + groups.length + " cells, " + dots + " dots" : ""));
 })();

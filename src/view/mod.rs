@@ -10,7 +10,10 @@
 //!   others are re-simulated for their paths (a trial is a pure function of inputs and seeds, a
 //!   recorded odour included) and checked against their rows;
 //! - a directory of batches (a sweep, a rehearsal, a tunnel): the rates with their intervals, each
-//!   linking to its batch's page, beside the directory's own SVG figures.
+//!   linking to its batch's page, beside the directory's own SVG figures; a run over training
+//!   draws (`--training-draws`, `--models`) first shows each cell over the draws: one dot per
+//!   draw linking to that draw's batch, the quartiles, median and range, the pooled interval
+//!   and the paper's figure.
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -607,7 +610,92 @@ fn paper_figure(dir: &Path, rel: &str, controller: &str) -> Option<(String, f64)
 struct BatchesData {
     title: String,
     batches: Vec<BatchEntry>,
+    /// In a run over training draws, each cell (or rehearsed controller) over the draws.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    groups: Vec<DrawGroup>,
     notes: Vec<String>,
+}
+
+/// One cell of a run over training draws (`tunnel` or `rehearse` with `--training-draws` or
+/// `--models`): one dot per draw, with the spread over the draws.
+#[derive(Debug, Clone, Serialize)]
+struct DrawGroup {
+    /// The cell's batch directory inside a draw (`open/start0/gp`, or `gp` in a rehearsal).
+    cell: String,
+    controller: String,
+    /// One per draw that ran the cell, in draw order.
+    draws: Vec<DrawDot>,
+    /// Median, quartiles, range and the pooled rate with its Wilson interval.
+    spread: crate::experiment::draws::Spread,
+    /// The paper's (or the reference's) figure for the cell: `(label, rate)`.
+    paper: Option<(String, f64)>,
+}
+
+/// One draw's batch of a [`DrawGroup`].
+#[derive(Debug, Clone, Serialize)]
+struct DrawDot {
+    draw: usize,
+    successes: u64,
+    n: u64,
+    rate: f64,
+    /// The batch's page, relative to this one.
+    page: String,
+}
+
+/// What a run over training draws calls its draws' experiments (`draws/drawK/KIND/`), when
+/// `dir` is one: its `summary.json` says so.
+fn draws_kind(dir: &Path) -> Option<&'static str> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let summary: serde_json::Value = serde_json::from_str(&text).ok()?;
+    match summary.get("format")?.as_str()? {
+        "cpt-arena-tunnel-draws" => Some("tunnel"),
+        "cpt-arena-rehearsal-draws" => Some("rehearsal"),
+        _ => None,
+    }
+}
+
+/// A batch of a run over draws, `draws/drawK/KIND/CELL`: `(K, CELL, "draws/drawK/KIND")`.
+fn split_draw(rel: &str, kind: &str) -> Option<(usize, String, String)> {
+    let mut parts = rel.split('/');
+    let (top, draw, k) = (parts.next()?, parts.next()?, parts.next()?);
+    let index = draw.strip_prefix("draw")?.parse().ok()?;
+    let cell = parts.collect::<Vec<_>>().join("/");
+    (top == "draws" && k == kind && !cell.is_empty())
+        .then(|| (index, cell, format!("{top}/{draw}/{k}")))
+}
+
+/// Gathers the batches of a run over draws into its cells, each cell in the order of its first
+/// batch and its draws in draw order.
+fn draw_groups(dir: &Path, kind: &str, batches: &[BatchEntry]) -> Vec<DrawGroup> {
+    let mut groups: Vec<DrawGroup> = Vec::new();
+    for b in batches {
+        let Some((draw, cell, draw_dir)) = split_draw(&b.dir, kind) else {
+            continue;
+        };
+        let dot = DrawDot {
+            draw,
+            successes: b.successes,
+            n: b.n,
+            rate: b.rate,
+            page: b.page.clone(),
+        };
+        match groups.iter_mut().find(|g| g.cell == cell) {
+            Some(g) => g.draws.push(dot),
+            None => groups.push(DrawGroup {
+                paper: paper_figure(&dir.join(&draw_dir), &cell, &b.controller),
+                cell,
+                controller: b.controller.clone(),
+                draws: vec![dot],
+                spread: crate::experiment::draws::Spread::of(&[]),
+            }),
+        }
+    }
+    for g in &mut groups {
+        g.draws.sort_by_key(|d| d.draw);
+        let per: Vec<(u64, u64)> = g.draws.iter().map(|d| (d.successes, d.n)).collect();
+        g.spread = crate::experiment::draws::Spread::of(&per);
+    }
+    groups
 }
 
 /// Every batch directory under `dir` (depth first, in name order).
@@ -648,6 +736,7 @@ fn write_batches_view(
     let mut resimulated = 0;
     // The batches of one directory that sense the same recorded odour share its fit.
     let mut odours = OdourCache::new();
+    let draws = draws_kind(dir);
     for b in &found {
         let batch_page = b.join("view.html");
         let sub = ViewOptions {
@@ -662,7 +751,13 @@ fn write_batches_view(
         let (experiment, rows) = read_batch(b)?;
         let s = Summary::of(&rows, &experiment);
         let page_rel = relative(root, &batch_page);
-        let paper = paper_figure(dir, &rel, &experiment.inputs.controller);
+        // a draw's batch has the figure of its own draw's experiment
+        let paper = match draws.and_then(|kind| split_draw(&rel, kind)) {
+            Some((_, cell, draw_dir)) => {
+                paper_figure(&dir.join(draw_dir), &cell, &experiment.inputs.controller)
+            }
+            None => paper_figure(dir, &rel, &experiment.inputs.controller),
+        };
         batches.push(BatchEntry {
             dir: rel,
             page: page_rel,
@@ -684,9 +779,11 @@ fn write_batches_view(
             figures.push((name.to_string(), read(&path)?));
         }
     }
+    let groups = draws.map_or_else(Vec::new, |kind| draw_groups(dir, kind, &batches));
     let data = BatchesData {
         title: format!("{}: {} batches", dir.display(), batches.len()),
         batches,
+        groups,
         notes: notes.clone(),
     };
     write_result(out, page::batches_page(&data, &figures).as_bytes())?;

@@ -96,8 +96,15 @@ pub(super) fn scalable(svg: &str) -> String {
 
 /// The page of a directory of batches, with its own figures (`(file name, SVG)`).
 pub(super) fn batches_page(data: &BatchesData, figures: &[(String, String)]) -> String {
+    let draws = if data.groups.is_empty() {
+        ""
+    } else {
+        "<h2>over the training draws: one dot per draw (click a dot for its batch), the box from \
+         the first to the third quartile, the bar at the median, the line over the range</h2>\n\
+         <div id=\"draws\"></div>\n"
+    };
     let mut body = format!(
-        "<h1>{}</h1>\n<h2>success rate, 95 % Wilson interval (click a batch for its view)</h2>\n\
+        "<h1>{}</h1>\n{draws}<h2>success rate, 95 % Wilson interval (click a batch for its view)</h2>\n\
          <div id=\"rates\"></div>\n<div id=\"notes\"></div>\n",
         escape(&data.title)
     );

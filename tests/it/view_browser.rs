@@ -540,3 +540,67 @@ fn a_turned_field_is_drawn_as_its_outline_in_headless_chromium() {
         with_outline.differing_pixels(&without)
     );
 }
+
+/// A run over training draws (here `tunnel --models DIR` with two models) is viewed as its cells
+/// over the draws: every cell one row, one dot per draw linking to that draw's batch page (the
+/// model's cells a dot per model, P-Moth's and Casting's the one batch they ran).
+#[test]
+fn a_view_of_training_draws_draws_one_dot_per_draw_on_every_cell() {
+    let tmp = tempfile::tempdir().unwrap();
+    let models = tmp.path().join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    for n in [200, 300] {
+        crate::support::gp::shipped_model_cut(n, &models);
+    }
+    let dir = tmp.path().join("draws");
+    let d = dir.to_str().unwrap();
+    let m = models.to_str().unwrap();
+    ok(&run(&[
+        "tunnel", "--env", "open", "--trials", "1", "--seed", "2", "--models", m, "--out", d,
+    ]));
+    ok(&run(&["view", d, "--replays", "0"]));
+    let html = std::fs::read_to_string(dir.join("view.html")).unwrap();
+    assert!(html.contains("over the training draws"), "no draws section");
+    let data = {
+        let start = html
+            .find("<script id=\"data\" type=\"application/json\">")
+            .unwrap();
+        let rest = &html[start..];
+        let json = &rest[rest.find('>').unwrap() + 1..rest.find("</script>").unwrap()];
+        serde_json::from_str::<serde_json::Value>(&json.replace("<\\/", "</")).unwrap()
+    };
+    let groups = data["groups"].as_array().unwrap();
+    // three starts, three controllers
+    assert_eq!(groups.len(), 9, "{groups:?}");
+    let mut dots = 0;
+    for g in groups {
+        let draws = g["draws"].as_array().unwrap();
+        let want = if g["controller"] == "gp" { 2 } else { 1 };
+        assert_eq!(draws.len(), want, "{g}");
+        for (k, dot) in draws.iter().enumerate() {
+            let page = dot["page"].as_str().unwrap();
+            let cell = g["cell"].as_str().unwrap();
+            assert!(
+                page.starts_with(&format!("draws/draw{k}/tunnel/{cell}/")),
+                "{page} is not draw {k}'s {cell}"
+            );
+            assert!(dir.join(page).is_file(), "{page} written");
+        }
+        dots += draws.len();
+        // the paper's figure belongs to environment A's start (0.50, 0) only
+        let start0 = g["cell"].as_str().unwrap().starts_with("open/start0");
+        assert_eq!(g["paper"].is_array(), start0, "{g}");
+    }
+    if let Some(exe) = chromium() {
+        let browser = Browser {
+            exe,
+            profile: tempfile::tempdir().unwrap(),
+        };
+        let status = browser.status(&dir.join("view.html"), "");
+        assert_ok(&status, "draws page");
+        assert!(
+            status.contains(&format!("over draws: 9 cells, {dots} dots")),
+            "{status}"
+        );
+    }
+}
