@@ -240,7 +240,9 @@ pub(crate) struct Replicates {
     pub n: usize,
     /// Row-major n x d distinct inputs, in order of first appearance.
     pub x: Vec<f64>,
-    /// `1 / a_i`: one over the number of rows at input i.
+    /// `a_i`: the number of rows at input i.
+    pub count: Vec<f64>,
+    /// `1 / a_i`.
     pub inv_count: Vec<f64>,
     /// `sum_i ln a_i`.
     pub ln_count_sum: f64,
@@ -295,6 +297,7 @@ impl Replicates {
                 .flat_map(|&i| ts.x[i * d..(i + 1) * d].iter().copied())
                 .collect(),
             inv_count: count.iter().map(|&a| 1.0 / a as f64).collect(),
+            count: count.iter().map(|&a| a as f64).collect(),
             ln_count_sum: count.iter().map(|&a| (a as f64).ln()).sum(),
             ybar,
             within_ss,
@@ -449,20 +452,8 @@ pub(crate) fn log_marginal_likelihood(
         }
     }
     let log_det_half: f64 = (0..n).map(|i| l[(i, i)].ln()).sum();
-    let ln_2pi = (2.0 * std::f64::consts::PI).ln();
-    // the noise variance of every row, and the within-group parts of the replicated rows
+    let lml = lml_of_factor(ts, rep, kernel, jitter, fit, log_det_half);
     let sigma = kernel.noise_level + DIAGONAL_ALPHA + jitter;
-    let lml = match rep {
-        None => -0.5 * fit - m * log_det_half - 0.5 * m * n as f64 * ln_2pi,
-        Some(r) => {
-            let extra = (ts.n - r.n) as f64;
-            let ss: f64 = r.within_ss.iter().sum();
-            -0.5 * (fit + ss / sigma)
-                - m * log_det_half
-                - 0.5 * m * (extra * sigma.ln() + r.ln_count_sum)
-                - 0.5 * m * ts.n as f64 * ln_2pi
-        }
-    };
 
     if let Some(g) = grad {
         llt::inverse::inverse(ws.kinv.as_mut(), l, par, stack);
@@ -520,6 +511,34 @@ pub(crate) fn log_marginal_likelihood(
         g[n_len + 1] = 0.5 * kernel.noise_level * trace;
     }
     Ok((lml, jitter))
+}
+
+/// The LML from a factor's terms: `fit = sum_k y_k^T a_k` and `log_det_half = sum_i ln L_ii`
+/// of the N rows' K, or with `rep` of the distinct inputs' C (`ybar_k^T C^-1 ybar_k`), to which
+/// the within-group parts are added (module documentation).
+pub(crate) fn lml_of_factor(
+    ts: &TrainSet,
+    rep: Option<&Replicates>,
+    kernel: &Kernel,
+    jitter: f64,
+    fit: f64,
+    log_det_half: f64,
+) -> f64 {
+    let m = N_OUTPUTS as f64;
+    let ln_2pi = (2.0 * std::f64::consts::PI).ln();
+    match rep {
+        None => -0.5 * fit - m * log_det_half - 0.5 * m * ts.n as f64 * ln_2pi,
+        Some(r) => {
+            // the noise variance of every row
+            let sigma = kernel.noise_level + DIAGONAL_ALPHA + jitter;
+            let extra = (ts.n - r.n) as f64;
+            let ss: f64 = r.within_ss.iter().sum();
+            -0.5 * (fit + ss / sigma)
+                - m * log_det_half
+                - 0.5 * m * (extra * sigma.ln() + r.ln_count_sum)
+                - 0.5 * m * ts.n as f64 * ln_2pi
+        }
+    }
 }
 
 /// The L-BFGS-B problem: minimise `-LML(theta)` within log bounds. Keeps the best point it has

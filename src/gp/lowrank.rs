@@ -20,6 +20,13 @@
 //! variance. Far from the data (small k*) or close to it (head carries the mass), few blocks
 //! suffice. Should rounding ever leave the bound unmet at `m_max`, the exact path answers.
 //!
+//! Replicated inputs (a training row and its mirror image): the model works on the n distinct
+//! inputs with `k*^T K^-1 k* = k*_u^T C^-1 k*_u`, `C = c R + sigma^2 diag(1 / a_i)`. With
+//! `A = diag(a_i)` that is `kt^T M^-1 kt` for `kt = A^1/2 k*_u` and
+//! `M = A^1/2 C A^1/2 = A^1/2 c R A^1/2 + sigma^2 I`: the same form as above, `M` in place of K
+//! and `kt` of k*. The bound holds as it is: `sum_i (u_i . kt)^2 / lambda_i = k*_u^T (c R)^-1
+//! k*_u <= c`, and `|kt|^2` is the N rows' `|k*|^2`.
+//!
 //! Memory: W is stored in f32, one cache line per training row and block, and a query reads
 //! only the rows of its k* entries above [`PROJECTION_FLOOR`] `c`; both errors are bounded and
 //! taken into the result ([`LowRankVariance::quadratic_form`]), so the fast variance stays at or
@@ -75,12 +82,15 @@ struct Row([f32; BLOCK]);
 impl LowRankVariance {
     /// Eigen-decomposes a model's K (O(N^3), once) and keeps the smallest rank whose bound on
     /// the relative std error is at most `rel_tol`. `z_train` holds the model's `n` scaled
-    /// training inputs of `d` values each (row-major), `kernel` and `jitter` are its own.
+    /// training inputs of `d` values each (row-major), `kernel` and `jitter` are its own. With
+    /// `counts` (`a_i` rows at each of the `n` distinct inputs), the matrix is
+    /// `M = A^1/2 C A^1/2` and a query passes `A^1/2 k*` (module documentation).
     pub fn new(
         z_train: &[f64],
         d: usize,
         kernel: &Kernel,
         jitter: f64,
+        counts: Option<&[f64]>,
         rel_tol: f64,
         par: Par,
     ) -> Result<Self, GpError> {
@@ -95,6 +105,17 @@ impl LowRankVariance {
         let kern = kernel;
         let mut k = Mat::zeros(n, n);
         fill_train_matrix(z_train, d, kern, jitter, false, k.as_mut(), None, par);
+        if let Some(a) = counts {
+            // M = A^1/2 c R A^1/2 + sigma^2 I (lower triangle, as filled)
+            let sigma2 = kern.noise_level + DIAGONAL_ALPHA + jitter;
+            let root: Vec<f64> = a.iter().map(|a| a.sqrt()).collect();
+            for j in 0..n {
+                k[(j, j)] = a[j] * kern.constant + sigma2;
+                for i in j + 1..n {
+                    k[(i, j)] *= root[i] * root[j];
+                }
+            }
+        }
         let mut s = Col::<f64>::zeros(n);
         let mut u = Mat::<f64>::zeros(n, n);
         let params = Default::default();

@@ -27,7 +27,10 @@
 //! Cholesky plus the inverse from it (N^3 flops; scikit-learn's `cho_solve` with the identity
 //! makes it 2.3 N^3), and L-BFGS-B takes the same number of evaluations as SciPy's, so the fit
 //! is 5-8x faster up to N = 2000, where scikit-learn's overheads dominate, and about 2x at
-//! N = 4000, where its BLAS does. The fast variance path costs O(N m) with m about 40 here.
+//! N = 4000, where its BLAS does. Rows with repeated inputs (mirror pairs) cost as their
+//! distinct inputs do: an eighth for pairs, 28-38x faster than scikit-learn on the moths'
+//! mirrored rows (`cargo bench --bench gp -- mirrored`). The fast variance path costs O(n m)
+//! with m about 40 here.
 //!
 //! ```
 //! use cpt_arena::gp::{FitOptions, GpModel};

@@ -1,6 +1,12 @@
 //! The fitted model and its predictions (docs/MODELS.md section 7):
 //! `mu = k*^T alpha`, `var = k** - |L^-1 k*|^2` with `k** = c + s` (the white noise is on K's
 //! diagonal, not in k*: scikit-learn's convention), then un-normalised per output.
+//!
+//! When training rows share their inputs (a mirrored row and its image), everything derived is
+//! on the n distinct inputs ([`fit::Replicates`]): with `U` the rows' group indicators,
+//! `U^T K^-1 y = C^-1 ybar` and `U^T K^-1 U = C^-1` for `C = c R + sigma diag(1 / a_i)`, so
+//! `mu = k*_u^T C^-1 ybar` and `var = k** - k*_u^T C^-1 k*_u`, exactly, from n cross-covariances
+//! instead of N.
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
@@ -53,7 +59,8 @@ pub struct LooR2 {
 ///
 /// Everything derived (scaled inputs, Cholesky factor, `alpha`) is recomputed sequentially
 /// (`Par::Seq`) from the training data and hyperparameters, both after a fit and after a load,
-/// so a loaded model predicts bit-identical values.
+/// so a loaded model predicts bit-identical values. With replicated inputs it is on the distinct
+/// inputs (the module's documentation).
 #[derive(Clone, Debug)]
 pub struct GpModel {
     pub(crate) ts: TrainSet,
@@ -61,7 +68,9 @@ pub struct GpModel {
     pub(crate) lml: f64,
     pub(crate) report: Option<FitReport>,
     pub(crate) normalize_y: bool,
-    // derived
+    // derived, on the distinct inputs when inputs repeat
+    /// The rows grouped by their inputs, when some repeat.
+    pub(crate) rep: Option<fit::Replicates>,
     pub(crate) z_train: Vec<f64>,
     /// The same by input (d columns of n values), for the cross-covariance's loops.
     pub(crate) z_cols: Vec<f64>,
@@ -77,6 +86,8 @@ pub struct GpModel {
 #[derive(Clone, Debug)]
 pub struct PredictScratch {
     k: Mat<f64>,
+    /// `sqrt(a_i) k*_i`, the cross-covariance the low-rank variance reads with replicated inputs.
+    k_weighted: Vec<f64>,
     z: Vec<f64>,
     /// Indices of the k* entries the low-rank projection reads (capacity N, so filling it
     /// never allocates).
@@ -150,26 +161,32 @@ impl GpModel {
         kernel.validate(ts.d)?;
         let par = Par::Seq;
         let inv_scales = kernel.inverse_scales(ts.d);
-        let z_train = scale_inputs(&ts.x, &inv_scales);
-        let mut chol = Mat::zeros(ts.n, ts.n);
-        let mut mem = MemBuffer::new(fit::stack_req(ts.n, par));
+        let rep = fit::Replicates::of(&ts);
+        let (x, yn, inv_count) = match &rep {
+            Some(r) => (&r.x[..], r.ybar.as_ref(), Some(&r.inv_count[..])),
+            None => (&ts.x[..], ts.yn.as_ref(), None),
+        };
+        let n = fit::fit_dim(&ts, rep.as_ref());
+        let z_train = scale_inputs(x, &inv_scales);
+        let mut chol = Mat::zeros(n, n);
+        let mut mem = MemBuffer::new(fit::stack_req(n, par));
         let jitter = fit::factor_in_place(
             &z_train,
             ts.d,
             &kernel,
-            None,
+            inv_count,
             &mut chol,
             None,
             par,
             MemStack::new(&mut mem),
         )?;
         // zero the strictly upper part so the factor is a clean lower-triangular matrix
-        for j in 1..ts.n {
+        for j in 1..n {
             for i in 0..j {
                 chol[(i, j)] = 0.0;
             }
         }
-        let alpha = fit::solve_alpha(chol.as_ref(), ts.yn.as_ref(), par);
+        let alpha = fit::solve_alpha(chol.as_ref(), yn, par);
         let z_cols = (0..ts.d)
             .flat_map(|k| z_train.iter().skip(k).step_by(ts.d).copied())
             .collect();
@@ -179,6 +196,7 @@ impl GpModel {
             lml: f64::NAN,
             report,
             normalize_y,
+            rep,
             z_train,
             z_cols,
             inv_scales,
@@ -191,18 +209,34 @@ impl GpModel {
         Ok(model)
     }
 
-    /// LML of the model's own factor: `-1/2 sum_k y_k^T a_k - 2 sum ln L_ii - n ln(2 pi)`.
+    /// LML of the model's own factor: `-1/2 sum_k y_k^T a_k - 2 sum ln L_ii - n ln(2 pi)`, or
+    /// its form on the distinct inputs ([`fit::lml_of_factor`]).
     fn lml_from_factor(&self) -> f64 {
-        let n = self.ts.n;
+        let n = self.alpha.nrows();
+        let yn = match &self.rep {
+            Some(r) => r.ybar.as_ref(),
+            None => self.ts.yn.as_ref(),
+        };
         let mut fit = 0.0;
         for o in 0..N_OUTPUTS {
             for i in 0..n {
-                fit += self.ts.yn[(i, o)] * self.alpha[(i, o)];
+                fit += yn[(i, o)] * self.alpha[(i, o)];
             }
         }
         let half_log_det: f64 = (0..n).map(|i| self.chol[(i, i)].ln()).sum();
-        let m = N_OUTPUTS as f64;
-        -0.5 * fit - m * half_log_det - 0.5 * m * n as f64 * (2.0 * std::f64::consts::PI).ln()
+        fit::lml_of_factor(
+            &self.ts,
+            self.rep.as_ref(),
+            &self.kernel,
+            self.jitter,
+            fit,
+            half_log_det,
+        )
+    }
+
+    /// The order of the model's factor: its distinct inputs (all N rows when none repeats).
+    fn dim(&self) -> usize {
+        self.alpha.nrows()
     }
 
     /// Input dimension d.
@@ -265,10 +299,16 @@ impl GpModel {
 
     /// Buffers for allocation-free [`Self::predict_with`] and friends.
     pub fn scratch(&self) -> PredictScratch {
+        let n = self.dim();
         PredictScratch {
-            k: Mat::zeros(self.ts.n, 1),
+            k: Mat::zeros(n, 1),
+            k_weighted: if self.rep.is_some() {
+                vec![0.0; n]
+            } else {
+                Vec::new()
+            },
             z: vec![0.0; self.ts.d],
-            projected: Vec::with_capacity(self.ts.n),
+            projected: Vec::with_capacity(n),
             last_rank: 0,
         }
     }
@@ -295,10 +335,11 @@ impl GpModel {
     /// Fills `scratch.k` with k* and returns the normalised means.
     fn cross_and_mean(&self, x: &[f64], s: &mut PredictScratch) -> [f64; N_OUTPUTS] {
         // a scratch made for another model is resized (allocates once), never misused
-        if s.k.nrows() != self.ts.n || s.z.len() != self.ts.d {
-            s.k = Mat::zeros(self.ts.n, 1);
-            s.z = vec![0.0; self.ts.d];
-            s.projected = Vec::with_capacity(self.ts.n);
+        if s.k.nrows() != self.dim()
+            || s.z.len() != self.ts.d
+            || s.k_weighted.len() != self.rep.as_ref().map_or(0, |_| self.dim())
+        {
+            *s = self.scratch();
         }
         for ((z, v), i) in s.z.iter_mut().zip(x).zip(&self.inv_scales) {
             *z = v * i;
@@ -356,6 +397,16 @@ impl GpModel {
         self.check_query(x)?;
         let mean = self.cross_and_mean(x, scratch);
         let k = scratch.k.col(0).try_as_col_major().unwrap().as_slice();
+        // with replicated inputs the low-rank form is of A^1/2 C A^1/2: it reads A^1/2 k*_u
+        let k = match &self.rep {
+            Some(r) => {
+                for ((w, k), a) in scratch.k_weighted.iter_mut().zip(k).zip(&r.count) {
+                    *w = a.sqrt() * k;
+                }
+                &scratch.k_weighted[..]
+            }
+            None => k,
+        };
         match fast.quadratic_form(k, &mut scratch.projected) {
             Some((q, rank)) => {
                 scratch.last_rank = rank;
@@ -380,6 +431,7 @@ impl GpModel {
             self.ts.d,
             &self.kernel,
             self.jitter,
+            self.rep.as_ref().map(|r| &r.count[..]),
             rel_tol,
             par,
         )?);
@@ -407,7 +459,7 @@ impl GpModel {
         }
         let b = x.len() / d;
         let zq = scale_inputs(x, &self.inv_scales);
-        let n = self.ts.n;
+        let n = self.dim();
         // K*^T: n x b, one column per query
         let mut kt = Mat::<f64>::zeros(n, b);
         let fill = |j: usize, col: faer::ColMut<'_, f64>| {
@@ -466,10 +518,11 @@ impl GpModel {
     /// `1 - sum_i (y_i - mu_-i)^2 / sum_i (y_i - mean y)^2`, with the leave-one-out means in
     /// closed form, `y_i - mu_-i = [K^-1 y]_i / [K^-1]_ii` (Rasmussen and Williams 2006, eq.
     /// 5.12), at the model's hyperparameters. `[dx, dy]` and both together (the sums of squares
-    /// added). Costs one triangular inverse (N^3 / 3).
-    pub fn loo_r2(&self) -> LooR2 {
+    /// added). Costs one triangular inverse (N^3 / 3), and with replicated inputs the N rows'
+    /// Cholesky factor (the model keeps the distinct inputs' one): an error only when that
+    /// factor fails.
+    pub fn loo_r2(&self) -> Result<LooR2, GpError> {
         self.loo_r2_blocks(1)
-            .expect("blocks of one row divide any training set")
     }
 
     /// [`Self::loo_r2`] leaving out consecutive blocks of `block` rows at a time: 2 for a
@@ -485,8 +538,18 @@ impl GpModel {
                 reason: "a block must hold at least one row and divide the training rows",
             });
         }
+        // the N rows' own factor: with replicated inputs the model keeps only the distinct
+        // inputs' one, so the N x N factor is made here (the same as a model without them)
+        let full;
+        let (chol, alpha) = match &self.rep {
+            None => (&self.chol, &self.alpha),
+            Some(_) => {
+                full = self.factor_of_all_rows()?;
+                (&full.0, &full.1)
+            }
+        };
         let mut inv = Mat::<f64>::identity(n, n);
-        solve_lower_triangular_in_place(self.chol.as_ref(), inv.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(chol.as_ref(), inv.as_mut(), Par::Seq);
         // [K^-1]_ij = sum_k (L^-1)_ki (L^-1)_kj, k >= max(i, j)
         let kinv =
             |i: usize, j: usize| -> f64 { (i.max(j)..n).map(|k| inv[(k, i)] * inv[(k, j)]).sum() };
@@ -505,7 +568,7 @@ impl GpModel {
             if block == 1 {
                 // eq. 5.12 as written (the same bits as a plain leave-one-out)
                 for (o, ro) in res.iter_mut().enumerate() {
-                    let e = self.ts.y_std[o] * self.alpha[(b0, o)] / m[0];
+                    let e = self.ts.y_std[o] * alpha[(b0, o)] / m[0];
                     *ro += e * e;
                 }
                 continue;
@@ -513,7 +576,7 @@ impl GpModel {
             let chol = small_cholesky(&mut m, block);
             for (o, ro) in res.iter_mut().enumerate() {
                 for (a, ra) in r.iter_mut().enumerate() {
-                    *ra = self.alpha[(b0 + a, o)];
+                    *ra = alpha[(b0 + a, o)];
                 }
                 if chol {
                     small_cholesky_solve(&m, block, &mut r);
@@ -537,6 +600,32 @@ impl GpModel {
             outputs: std::array::from_fn(|o| r2(res[o], tot[o])),
             total: r2(res.iter().sum(), tot.iter().sum()),
         })
+    }
+
+    /// The Cholesky factor of the N rows' K and `K^-1 y` (normalised), as a model whose inputs
+    /// are all distinct holds them.
+    fn factor_of_all_rows(&self) -> Result<(Mat<f64>, Mat<f64>), GpError> {
+        let (n, par) = (self.ts.n, Par::Seq);
+        let z = scale_inputs(&self.ts.x, &self.inv_scales);
+        let mut chol = Mat::zeros(n, n);
+        let mut mem = MemBuffer::new(fit::stack_req(n, par));
+        fit::factor_in_place(
+            &z,
+            self.ts.d,
+            &self.kernel,
+            None,
+            &mut chol,
+            None,
+            par,
+            MemStack::new(&mut mem),
+        )?;
+        for j in 1..n {
+            for i in 0..j {
+                chol[(i, j)] = 0.0;
+            }
+        }
+        let alpha = fit::solve_alpha(chol.as_ref(), self.ts.yn.as_ref(), par);
+        Ok((chol, alpha))
     }
 
     /// Training inputs, row-major N x d.

@@ -106,7 +106,7 @@ fn leave_one_out_r2_matches_refitting_without_each_row() {
         noise_level: 0.05,
     };
     let model = fixed(&x, 2, &y, k.clone());
-    let loo = model.loo_r2();
+    let loo = model.loo_r2().unwrap();
     // brute force: refit without row i at the same hyperparameters (and the same
     // normalisation, so that the held-out prediction is comparable)
     let (ym, ys) = model.normalisation();
@@ -213,7 +213,7 @@ fn leave_pairs_out_r2_matches_refitting_without_each_pair() {
     }
     // the mirrored output has no mean to learn: nothing explained out of sample
     assert!(pairs.outputs[1] < 0.05, "{pairs:?}");
-    let single = model.loo_r2();
+    let single = model.loo_r2().unwrap();
     assert!(
         single.outputs[0] > pairs.outputs[0] + 0.05,
         "{single:?} {pairs:?}"
@@ -316,4 +316,70 @@ fn a_fit_on_replicated_inputs_reaches_the_likelihood_of_all_rows() {
     let theta = model.kernel().theta();
     let (_, g) = model.log_marginal_likelihood_at(&theta, Par::Seq).unwrap();
     assert!(g.iter().all(|g| g.abs() < 1e-3), "{g:?}");
+}
+
+/// A model on rows with repeated inputs predicts what the N x N form gives: the same rows with
+/// each repeat moved by 1e-12 V (all inputs distinct, so the N x N path) predict the same mean
+/// and std to 1e-7; its fast variance keeps its bound against its own exact one; its LML and
+/// leave-pair-out R^2 are those of the N rows.
+#[test]
+fn replicated_inputs_predict_as_all_rows_do() {
+    let d = 3;
+    let (x, y) = replicated(d, 9);
+    let kernel = Kernel::from_theta(&[0.1, 0.2, -1.5]).unwrap();
+    let mut model = fixed(&x, d, &y, kernel.clone());
+    assert!(model.rep.is_some());
+    let mut moved = x.clone();
+    for (i, v) in moved.iter_mut().enumerate() {
+        *v += 1e-12 * (i % 7) as f64;
+    }
+    let distinct = fixed(&moved, d, &y, kernel);
+    assert!(distinct.rep.is_none());
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-3);
+    assert!(
+        rel(
+            model.log_marginal_likelihood(),
+            distinct.log_marginal_likelihood()
+        ) < 1e-8,
+        "{} {}",
+        model.log_marginal_likelihood(),
+        distinct.log_marginal_likelihood()
+    );
+    let (q, _) = data(100, d, 10);
+    let queries: Vec<&[f64]> = q
+        .chunks_exact(d)
+        .chain(x.chunks_exact(d).take(20))
+        .collect();
+    let mut s = model.scratch();
+    for row in &queries {
+        let (a, b) = (model.predict(row).unwrap(), distinct.predict(row).unwrap());
+        for o in 0..N_OUTPUTS {
+            assert!(rel(a.mean[o], b.mean[o]) < 1e-7, "{a:?} {b:?}");
+            assert!(rel(a.std[o], b.std[o]) < 1e-7, "{a:?} {b:?}");
+        }
+    }
+    let batch = model.predict_batch(&q, Par::Seq).unwrap();
+    for (row, p) in q.chunks_exact(d).zip(&batch) {
+        let one = model.predict_with(row, &mut s).unwrap();
+        for o in 0..N_OUTPUTS {
+            assert!(rel(p.mean[o], one.mean[o]) < 1e-12 && rel(p.std[o], one.std[o]) < 1e-12);
+        }
+    }
+    // the fast std: never below the exact one, at most the tolerance above it
+    model.prepare_fast_variance(1e-3, Par::Seq).unwrap();
+    let bound = 1e-3;
+    for row in &queries {
+        let exact = model.predict_with(row, &mut s).unwrap();
+        let fast = model.predict_fast_with(row, &mut s).unwrap();
+        for o in 0..N_OUTPUTS {
+            assert_eq!(exact.mean[o], fast.mean[o]);
+            let e = fast.std[o] / exact.std[o] - 1.0;
+            assert!(e > -1e-9 && e <= bound + 1e-9, "{e:e} (bound {bound:e})");
+        }
+    }
+    let (a, b) = (
+        model.loo_r2_blocks(2).unwrap_or_else(|e| panic!("{e}")),
+        distinct.loo_r2_blocks(2).unwrap(),
+    );
+    assert!(rel(a.total, b.total) < 1e-6, "{a:?} {b:?}");
 }
