@@ -57,7 +57,8 @@
       const y = T + gH * k + gH / 2;
       const s = c.spread;
       const X = function (r) { return L + W * r; };
-      add(g, "text", { x: 4, y: y + 4, "font-size": 12 }, c.cell + " (" + c.controller + ")");
+      add(g, "text", { x: 4, y: y + 4, "font-size": 12 },
+        c.cell === c.controller ? c.cell : c.cell + " (" + c.controller + ")");
       add(g, "line", { x1: X(s.rate_min), x2: X(s.rate_max), y1: y, y2: y, stroke: "#999" });
       add(g, "rect", { x: X(s.rate_q1), y: y - 7, width: Math.max(1, X(s.rate_q3) - X(s.rate_q1)),
         height: 14, fill: "#cfe2f3", stroke: "#4575b4" });

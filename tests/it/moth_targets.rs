@@ -155,9 +155,8 @@ fn the_gp_uses_the_odour_in_the_tunnel_and_on_the_robot() {
 
 /// The blank control for every training draw (`tunnel --training-draws 5`'s draws, master seed
 /// 0), in tunnel A from (0.50, 0): each draw's GP with odour against the same model with no
-/// emission. The target (at least 30 points in every draw) is not met: draw 0 gets 100 against
-/// 76 (+24; its model drifts upwind in clean air), the others +72 to +100. The figures are
-/// printed, and only "better with odour than without" is asserted.
+/// emission, at least 30 points apart in every draw. With the sourced sensor: 100 against 18, 0,
+/// 6, 0 and 0 (+82 to +100); with the earlier sensor draw 0 got 100 against 76.
 #[test]
 #[ignore = "slow: cargo test --release --test it -- --ignored moth_targets::"]
 fn every_training_draw_uses_the_odour_in_the_tunnel() {
@@ -217,7 +216,7 @@ fn every_training_draw_uses_the_odour_in_the_tunnel() {
     }
     eprintln!("draw, GP with odour and without (of 100), tunnel A (0.50, 0): {found:?}");
     assert!(
-        found.iter().all(|&(_, odour, none)| odour > none),
+        found.iter().all(|&(_, odour, none)| odour >= none + 30),
         "{found:?}"
     );
 }
