@@ -16,7 +16,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::fit::{FitReport, TrainSet};
+use super::fit::{FitOptions, FitReport, TrainSet};
 use super::kernel::{DIAGONAL_ALPHA, Kernel};
 use super::model::{GpModel, Prediction};
 use super::{GpError, N_OUTPUTS};
@@ -293,6 +293,28 @@ impl GpModel {
                 "kernel {:?} with alpha {}: this build supports {KERNEL_FORM:?} with alpha {DIAGONAL_ALPHA}",
                 file.kernel_form, file.diagonal_alpha
             )));
+        }
+        // A fit never leaves its bounds (L-BFGS-B clips to them): a hyperparameter beyond the
+        // bounds its report records (or the default ones, for a model with none) is an edited
+        // file, and one far beyond them predicts displacements of no physical size.
+        let (lo, hi) = file
+            .fit
+            .as_ref()
+            .map_or(FitOptions::default().bounds, |f| f.bounds);
+        let k = &file.kernel;
+        let named = [
+            ("kernel.constant", k.constant),
+            ("kernel.noise_level", k.noise_level),
+        ]
+        .into_iter()
+        .chain(k.length_scales.iter().map(|&l| ("kernel.length_scales", l)));
+        for (field, v) in named {
+            // the bounds' own rounding through exp(ln(bound)) is inside
+            if !(v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9)) {
+                return Err(bad(format!(
+                    "{field} is {v:e}, outside the bounds {lo:e}..{hi:e} a fit keeps to (an edited file?); refit the model"
+                )));
+            }
         }
         let d = file.input_dim;
         if let Some((row, r)) = file.x_train.iter().enumerate().find(|(_, r)| r.len() != d) {

@@ -130,3 +130,64 @@ fn errors_exit_2_with_a_clear_message() {
     assert_eq!(code, 2);
     assert!(stderr.contains("missing.json"), "{stderr}");
 }
+
+/// A model whose hyperparameter lies beyond the bounds its fit keeps to is an edited file: `gp
+/// predict` and `run` both refuse it, naming the file and the field (a constant of 1e151 made
+/// `gp predict` print standard deviations of 1e68 m and `run` drive out of the field).
+#[test]
+fn a_hyperparameter_beyond_its_fit_bounds_is_refused_by_predict_and_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut model: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("robots/moth-gp.json")).unwrap()).unwrap();
+    let query = dir.path().join("q.csv");
+    std::fs::write(&query, "c0,c1,c2,c3\n0.2,0.2,0.2,0.2\n").unwrap();
+    for (field, value) in [
+        ("constant", serde_json::json!(1e151)),
+        ("noise_level", serde_json::json!(1e-9)),
+        ("length_scales", serde_json::json!([1e-200])),
+    ] {
+        let mut m = model.clone();
+        m["kernel"][field] = value;
+        let path = dir.path().join(format!("{field}.json"));
+        std::fs::write(&path, serde_json::to_vec(&m).unwrap()).unwrap();
+        let (code, _, stderr) = run(bin()
+            .args(["gp", "predict", "--model"])
+            .arg(&path)
+            .arg("--input")
+            .arg(&query));
+        assert_eq!(code, 2, "{field}: {stderr}");
+        assert!(
+            stderr.starts_with("error: ")
+                && stderr.contains(&format!("{field}.json"))
+                && stderr.contains(&format!("kernel.{field}"))
+                && stderr.lines().count() == 1,
+            "{stderr}"
+        );
+        let (code, _, stderr) = run(bin()
+            .current_dir(root)
+            .args([
+                "run",
+                "--arena",
+                "arenas/robot-open.toml",
+                "--controller",
+                "gp",
+            ])
+            .arg("--model")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.path().join(format!("run-{field}"))));
+        assert_eq!(code, 2, "{field}: {stderr}");
+        assert!(stderr.contains(&format!("kernel.{field}")), "{stderr}");
+    }
+    // the shipped model, at its bounds' inside, loads
+    model["kernel"]["constant"] = serde_json::json!(1e5);
+    let path = dir.path().join("at-bound.json");
+    std::fs::write(&path, serde_json::to_vec(&model).unwrap()).unwrap();
+    let (code, _, stderr) = run(bin()
+        .args(["gp", "predict", "--model"])
+        .arg(&path)
+        .arg("--input")
+        .arg(&query));
+    assert_eq!(code, 0, "{stderr}");
+}
