@@ -159,34 +159,14 @@ impl GpModel {
         normalize_y: bool,
     ) -> Result<Self, GpError> {
         kernel.validate(ts.d)?;
-        let par = Par::Seq;
         let inv_scales = kernel.inverse_scales(ts.d);
         let rep = fit::Replicates::of(&ts);
         let (x, yn, inv_count) = match &rep {
             Some(r) => (&r.x[..], r.ybar.as_ref(), Some(&r.inv_count[..])),
             None => (&ts.x[..], ts.yn.as_ref(), None),
         };
-        let n = fit::fit_dim(&ts, rep.as_ref());
         let z_train = scale_inputs(x, &inv_scales);
-        let mut chol = Mat::zeros(n, n);
-        let mut mem = MemBuffer::new(fit::stack_req(n, par));
-        let jitter = fit::factor_in_place(
-            &z_train,
-            ts.d,
-            &kernel,
-            inv_count,
-            &mut chol,
-            None,
-            par,
-            MemStack::new(&mut mem),
-        )?;
-        // zero the strictly upper part so the factor is a clean lower-triangular matrix
-        for j in 1..n {
-            for i in 0..j {
-                chol[(i, j)] = 0.0;
-            }
-        }
-        let alpha = fit::solve_alpha(chol.as_ref(), yn, par);
+        let (chol, alpha, jitter) = factor_and_solve(&z_train, ts.d, &kernel, inv_count, yn)?;
         let z_cols = (0..ts.d)
             .flat_map(|k| z_train.iter().skip(k).step_by(ts.d).copied())
             .collect();
@@ -605,26 +585,9 @@ impl GpModel {
     /// The Cholesky factor of the N rows' K and `K^-1 y` (normalised), as a model whose inputs
     /// are all distinct holds them.
     fn factor_of_all_rows(&self) -> Result<(Mat<f64>, Mat<f64>), GpError> {
-        let (n, par) = (self.ts.n, Par::Seq);
         let z = scale_inputs(&self.ts.x, &self.inv_scales);
-        let mut chol = Mat::zeros(n, n);
-        let mut mem = MemBuffer::new(fit::stack_req(n, par));
-        fit::factor_in_place(
-            &z,
-            self.ts.d,
-            &self.kernel,
-            None,
-            &mut chol,
-            None,
-            par,
-            MemStack::new(&mut mem),
-        )?;
-        for j in 1..n {
-            for i in 0..j {
-                chol[(i, j)] = 0.0;
-            }
-        }
-        let alpha = fit::solve_alpha(chol.as_ref(), self.ts.yn.as_ref(), par);
+        let (chol, alpha, _) =
+            factor_and_solve(&z, self.ts.d, &self.kernel, None, self.ts.yn.as_ref())?;
         Ok((chol, alpha))
     }
 
@@ -636,6 +599,38 @@ impl GpModel {
     pub fn train_outputs(&self) -> &[f64] {
         &self.ts.y
     }
+}
+
+/// The lower Cholesky factor of K (or, with `inv_count`, of the distinct inputs' C) for scaled
+/// inputs `z`, sequential, its strictly upper part zeroed, and `K^-1 yn`; with the jitter added.
+fn factor_and_solve(
+    z: &[f64],
+    d: usize,
+    kernel: &Kernel,
+    inv_count: Option<&[f64]>,
+    yn: faer::MatRef<'_, f64>,
+) -> Result<(Mat<f64>, Mat<f64>, f64), GpError> {
+    let (n, par) = (z.len() / d, Par::Seq);
+    let mut chol = Mat::zeros(n, n);
+    let mut mem = MemBuffer::new(fit::stack_req(n, par));
+    let jitter = fit::factor_in_place(
+        z,
+        d,
+        kernel,
+        inv_count,
+        &mut chol,
+        None,
+        par,
+        MemStack::new(&mut mem),
+    )?;
+    // zero the strictly upper part so the factor is a clean lower-triangular matrix
+    for j in 1..n {
+        for i in 0..j {
+            chol[(i, j)] = 0.0;
+        }
+    }
+    let alpha = fit::solve_alpha(chol.as_ref(), yn, par);
+    Ok((chol, alpha, jitter))
 }
 
 /// In place: the lower Cholesky factor of the symmetric `b x b` matrix `m` (row-major); `false`
