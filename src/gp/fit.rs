@@ -10,7 +10,7 @@
 //! `dLML/dtheta_p = 1/2 tr((A A^T - 2 K^-1) dK/dtheta_p)`, with
 //! `dK/dln c = c R`, `dK/dln l_k = c R o (x_k - x_k')^2 / l_k^2`, `dK/dln s = s I`.
 //!
-//! **Replicated inputs** (a row and its mirror image share their inputs; [`Replicates`]): with
+//! **Replicated inputs** (a row and its mirror image share their inputs; `Replicates`): with
 //! N rows on n distinct inputs, `a_i` rows at input i, `sigma = s + alpha + jitter`, the group
 //! means `ybar` and the within-group sums of squares `SS_k`, the N x N problem is exactly an
 //! n x n one on `C = c R + sigma diag(1 / a_i)` (Binois, Gramacy and Ludkovski 2018, section
