@@ -244,6 +244,8 @@ pub(crate) struct Replicates {
     pub count: Vec<f64>,
     /// `1 / a_i`.
     pub inv_count: Vec<f64>,
+    /// `sqrt(a_i)`, the weights of the low-rank variance's cross-covariance.
+    pub root_count: Vec<f64>,
     /// `sum_i ln a_i`.
     pub ln_count_sum: f64,
     /// n x 2 group means of the normalised outputs.
@@ -298,6 +300,7 @@ impl Replicates {
                 .collect(),
             inv_count: count.iter().map(|&a| 1.0 / a as f64).collect(),
             count: count.iter().map(|&a| a as f64).collect(),
+            root_count: count.iter().map(|&a| (a as f64).sqrt()).collect(),
             ln_count_sum: count.iter().map(|&a| (a as f64).ln()).sum(),
             ybar,
             within_ss,

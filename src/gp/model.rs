@@ -380,8 +380,8 @@ impl GpModel {
         // with replicated inputs the low-rank form is of A^1/2 C A^1/2: it reads A^1/2 k*_u
         let k = match &self.rep {
             Some(r) => {
-                for ((w, k), a) in scratch.k_weighted.iter_mut().zip(k).zip(&r.count) {
-                    *w = a.sqrt() * k;
+                for ((w, k), root) in scratch.k_weighted.iter_mut().zip(k).zip(&r.root_count) {
+                    *w = root * k;
                 }
                 &scratch.k_weighted[..]
             }
