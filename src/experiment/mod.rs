@@ -22,8 +22,11 @@ use crate::controller::{Controller, GP_INPUTS};
 use crate::gp::GpModel;
 use crate::robot::{Robot, ValidRobot};
 use crate::sensor::Mics5524Params;
+use crate::trial::{
+    Episode, EpisodeSensing, Sensing, TrialError, TrialOptions, TrialResult, run_valid_point_trial,
+    run_valid_trial,
+};
 use crate::trial::{Observer, OdourField, PointAgent};
-use crate::trial::{Sensing, TrialError, TrialOptions, run_valid_point_trial, run_valid_trial};
 use crate::util::InputFile;
 
 pub mod batch;
@@ -495,15 +498,7 @@ impl Setup {
         observers: &mut [&mut dyn Observer],
     ) -> Result<TrialRun, TrialError> {
         let seeds = crate::seeds::trial_seeds(master, index);
-        let start_index = self
-            .inputs
-            .start_index
-            .unwrap_or((index % self.arena.starts.len() as u64) as usize);
-        let options = TrialOptions {
-            start_index,
-            displacement_scale: self.displacement_scale,
-            record_trajectory: record,
-        };
+        let options = self.trial_options(index, record);
         controller.set_trial_index(index);
         let result = match &self.body {
             BodyChoice::Robot(robot) => {
@@ -526,11 +521,58 @@ impl Setup {
                 )?
             }
         };
-        let mut record = TrialRecord::new(index, start_index, seeds, &result, &self.inputs);
+        let record = self.record_of(master, index, &result);
+        Ok(TrialRun { record, result })
+    }
+
+    /// The options of trial `index`: its start pose (the setup's one, or `index` modulo the
+    /// arena's starts) and the displacement scale.
+    fn trial_options(&self, index: u64, record: bool) -> TrialOptions {
+        TrialOptions {
+            start_index: self
+                .inputs
+                .start_index
+                .unwrap_or((index % self.arena.starts.len() as u64) as usize),
+            displacement_scale: self.displacement_scale,
+            record_trajectory: record,
+        }
+    }
+
+    /// The record (the `trials.jsonl` row) of trial `index` of master seed `master` that ended
+    /// with `result`.
+    pub fn record_of(&self, master: u64, index: u64, result: &TrialResult) -> TrialRecord {
+        let seeds = crate::seeds::trial_seeds(master, index);
+        let start_index = self.trial_options(index, false).start_index;
+        let mut record = TrialRecord::new(index, start_index, seeds, result, &self.inputs);
         if self.arena.start_region.is_some() {
             record.start = Some(result.start);
         }
-        Ok(TrialRun { record, result })
+        record
+    }
+
+    /// Trial `index` of master seed `master` as an [`Episode`] that its caller steps one
+    /// control period at a time, deciding every command: built as [`Setup::run`] builds the
+    /// trial (the same seeds, start, body, plume and sensor), keeping its trajectory when
+    /// `record` is true. The setup's controller is not used; [`Setup::make_controller`] reset
+    /// on [`Episode::setup`] and [`Episode::controller_stream`] answers as it would in the
+    /// trial.
+    ///
+    /// # Errors
+    /// As [`Setup::run`]: a start the body does not fit, no room in the start region.
+    pub fn episode(&self, master: u64, index: u64, record: bool) -> Result<Episode, TrialError> {
+        let seeds = crate::seeds::trial_seeds(master, index);
+        let options = self.trial_options(index, record);
+        match &self.body {
+            BodyChoice::Robot(robot) => Episode::robot(&self.arena, robot, seeds, &options),
+            BodyChoice::Point(agent) => {
+                let sensor = Mics5524Params::default();
+                let sensing = match &self.odour {
+                    Some(field) => EpisodeSensing::Field(field.clone()),
+                    None => EpisodeSensing::Live(&sensor),
+                };
+                Episode::point(&self.arena, agent, sensing, seeds, &options)
+            }
+        }
     }
 }
 

@@ -25,13 +25,15 @@ use crate::sensor::{Mics5524, Mics5524Params};
 use crate::world::{World, WorldError};
 
 mod body;
+mod episode;
 pub mod stepping;
 
 pub use crate::seeds::{TrialSeeds, controller_stream, environment_streams};
 pub use body::{Body, PointAgent, PointBody};
+pub use episode::{Episode, EpisodeSensing, SharedField};
 pub use stepping::{
-    Behaviour, Clocks, Driver, NumericalError, Observer, Odour, OdourField, Outcome, PhaseShifted,
-    Rules, RunEnd, Sample, SuccessCheck, run_agent, run_environment,
+    Behaviour, Clocks, Core, Driver, NumericalError, Observer, Odour, OdourField, Outcome, Pause,
+    PhaseShifted, Rules, RunEnd, Sample, Senses, SuccessCheck, run_agent, run_environment,
 };
 
 /// Choices of one trial beyond the arena and robot files.
@@ -238,6 +240,29 @@ fn run_validated(
     options: &TrialOptions,
     observers: &mut [&mut dyn Observer],
 ) -> Result<TrialResult, TrialError> {
+    let (mut body, sensor, factors) = robot_body(arena, robot, seeds, options)?;
+    let mut result = run_body(
+        arena,
+        &mut body,
+        Pace::PerControlPeriod,
+        OdourChoice::Live(sensor),
+        controller,
+        seeds,
+        options,
+        observers,
+    )?;
+    result.wheel_factors = factors;
+    Ok(result)
+}
+
+/// The robot of a trial placed at its start (drawn from the arena's start region when it has
+/// one), with its sensor's parameters and the wheels' true-speed factors when they differ from 1.
+fn robot_body(
+    arena: &Arena,
+    robot: &Robot,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+) -> Result<(Body, Mics5524Params, Option<[f64; 4]>), TrialError> {
     let start = start_pose(arena, options)?;
     // Whether the robot fits at all comes before whether its clocks match.
     let mut world = match &arena.start_region {
@@ -277,19 +302,7 @@ fn run_validated(
     if let Some(f) = factors {
         world.set_wheel_factors(f);
     }
-    let mut body = Body::Robot(Box::new(world));
-    let mut result = run_body(
-        arena,
-        &mut body,
-        Pace::PerControlPeriod,
-        OdourChoice::Live(sensor_params),
-        controller,
-        seeds,
-        options,
-        observers,
-    )?;
-    result.wheel_factors = factors;
-    Ok(result)
+    Ok((Body::Robot(Box::new(world)), sensor_params, factors))
 }
 
 /// What the moth-scale point agent senses.
@@ -359,6 +372,21 @@ fn run_point_validated(
     options: &TrialOptions,
     observers: &mut [&mut dyn Observer],
 ) -> Result<TrialResult, TrialError> {
+    let (mut body, odour) = point_body(arena, agent, sensing, seeds, options)?;
+    run_body(
+        arena, &mut body, agent.pace, odour, controller, seeds, options, observers,
+    )
+}
+
+/// The point agent of a trial placed at its start, with what it senses; the agent and its
+/// sensor are checked here.
+fn point_body<'f>(
+    arena: &Arena,
+    agent: &PointAgent,
+    sensing: Sensing<'f>,
+    seeds: TrialSeeds,
+    options: &TrialOptions,
+) -> Result<(Body, OdourChoice<'f>), TrialError> {
     let invalid = |(field, problem): (String, String)| TrialError::InvalidAgent { field, problem };
     agent.validate().map_err(invalid)?;
     let odour = match sensing {
@@ -390,10 +418,7 @@ fn run_point_validated(
             what: format!("obstacle[{k}]"),
         }));
     }
-    let mut body = Body::Point(agent.body_at(start));
-    run_body(
-        arena, &mut body, agent.pace, odour, controller, seeds, options, observers,
-    )
+    Ok((Body::Point(agent.body_at(start)), odour))
 }
 
 /// The odour source of [`run_body`], validated.
@@ -496,32 +521,18 @@ fn run_body(
         ),
         OdourChoice::Field(field) => (None, Odour::Field(field)),
     };
-    // A record is replayed from a moment of the trial's own (stream 4 of the environment seed),
-    // so trials of a deterministic strategy differ as they would entering the tunnel at
-    // different times.
     let shifted;
     let odour = match odour {
-        Odour::Field(field) if field.period_s().is_some() => {
-            let mut rng = seeds::stream(seeds.environment, seeds::ODOUR_PHASE);
-            let u: f64 = rng.random();
-            shifted = PhaseShifted {
-                field,
-                offset_s: u * field.period_s().unwrap_or(0.0),
-            };
-            Odour::Field(&shifted)
-        }
+        Odour::Field(field) => match phase_offset(field, seeds) {
+            Some(offset_s) => {
+                shifted = PhaseShifted { field, offset_s };
+                Odour::Field(&shifted)
+            }
+            None => Odour::Field(field),
+        },
         other => other,
     };
-    // Upwind in the body frame at the start: the fan blows toward `direction`, so upwind is
-    // opposite; the body knows its start heading.
-    let upwind_world = arena.wind.direction_rad + std::f64::consts::PI;
-    let setup = ControllerSetup {
-        control_period_s: arena.steps.control_s,
-        sensor_period_s: arena.steps.sensor_s,
-        upwind_body_rad: upwind_world - start.heading_rad,
-        displacement_scale: options.displacement_scale,
-        pace,
-    };
+    let setup = controller_setup(arena, start, options, pace);
     let driver = Driver::Controller {
         controller,
         setup,
@@ -551,6 +562,36 @@ fn run_body(
         &mut observers,
     );
     Ok(TrialResult::from_run(arena, start, end, recorder.rows))
+}
+
+/// Where in a recorded field (one with a period) a trial's time 0 falls, s: a record is replayed
+/// from a moment of the trial's own (stream 4 of the environment seed), so trials of a
+/// deterministic strategy differ as they would entering the tunnel at different times. None for
+/// a field that does not change.
+fn phase_offset(field: &dyn OdourField, seeds: TrialSeeds) -> Option<f64> {
+    let period = field.period_s()?;
+    let mut rng = seeds::stream(seeds.environment, seeds::ODOUR_PHASE);
+    let u: f64 = rng.random();
+    Some(u * period)
+}
+
+/// What a trial's controller is told at reset, for a body that starts at `start`.
+fn controller_setup(
+    arena: &Arena,
+    start: Pose2,
+    options: &TrialOptions,
+    pace: Pace,
+) -> ControllerSetup {
+    // Upwind in the body frame at the start: the fan blows toward `direction`, so upwind is
+    // opposite; the body knows its start heading.
+    let upwind_world = arena.wind.direction_rad + std::f64::consts::PI;
+    ControllerSetup {
+        control_period_s: arena.steps.control_s,
+        sensor_period_s: arena.steps.sensor_s,
+        upwind_body_rad: upwind_world - start.heading_rad,
+        displacement_scale: options.displacement_scale,
+        pace,
+    }
 }
 
 /// Keeps one [`TrajectoryRow`] per sensor sample.

@@ -277,17 +277,11 @@ fn sense(
     t_s: f64,
     dt_s: f64,
     plume: &mut Plume,
-    agent: Option<(&Body, &mut Driver<'_>)>,
+    agent: Option<(&Body, &mut Senses<'_, '_>)>,
     observers: &mut [&mut dyn Observer],
 ) -> Result<(), &'static str> {
     match agent {
-        Some((
-            body,
-            Driver::Controller {
-                odour: Odour::Live { sensor, .. },
-                ..
-            },
-        )) => {
+        Some((body, Senses::Odour(Odour::Live { sensor, .. }))) => {
             let (sx, sy) = body.sensor_position();
             let ppm = plume.concentration_ppm(sx, sy);
             if !ppm.is_finite() {
@@ -295,8 +289,8 @@ fn sense(
             }
             sensor.step(dt_s, ppm);
         }
-        Some((body, Driver::Behaviour(b))) => b.sense(t_s, body.pose(), plume),
-        Some((_, Driver::Controller { .. })) | None => {}
+        Some((body, Senses::Behaviour(b))) => b.sense(t_s, body.pose(), plume),
+        Some((_, Senses::Odour(Odour::Field(_)))) | None => {}
     }
     for o in observers.iter_mut() {
         o.on_plume(t_s, dt_s, plume);
@@ -315,34 +309,247 @@ struct Ticks {
     pending: Option<(u64, BodyVelocity)>,
 }
 
-/// Why the sample and control phases end a run.
-enum Halt {
-    /// A non-finite value appeared in this module (`sensor`, `controller`).
-    NonFinite(&'static str),
-    /// The controller failed.
-    Controller(ControllerFailure),
+/// What senses the plume and decides in one call of [`Core::advance`]: a controller-driven
+/// body's odour source (the controller itself answers the ticks, outside the core), or a
+/// behaviour deciding every physics step.
+pub enum Senses<'s, 'o> {
+    /// A controller-driven body's odour source; the run pauses at every control tick.
+    Odour(&'s mut Odour<'o>),
+    /// A behaviour: the run pauses only at its end.
+    Behaviour(&'s mut dyn Behaviour),
 }
 
-/// Phases 3 and 4 of physics step `step` for a controller-driven body: the ADC reads the odour
-/// at the sensor (every sensor period, from step 1), then the controller ticks on the samples
-/// since its last tick (every control period) and commands the body, at once or after the
-/// motion's delay.
-#[inline]
-fn sample_and_control(
+/// Where [`Core::advance`] stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Pause {
+    /// A control tick: [`Core::observation`] holds the samples since the last one; answer it
+    /// with [`Core::command`] before advancing again.
+    Tick,
+    /// The run is over.
+    End(RunEnd),
+}
+
+/// The state a run of the core carries from one physics step to the next, apart from the parts
+/// it moves (the body, the plume, the odour source), which every call is lent. [`run_agent`]
+/// runs it to the end with a [`Controller`] answering its ticks; a caller that decides the
+/// commands itself (an environment stepped from outside, one control period per call) drives
+/// it with [`Core::advance`] and [`Core::command`], and the run is the same step for step.
+pub struct Core {
     step: u64,
-    clocks: &Clocks,
-    body: &mut Body,
-    controller: &mut dyn Controller,
-    odour: &mut Odour<'_>,
-    ticks: &mut Ticks,
-    observers: &mut [&mut dyn Observer],
-) -> Result<(), Halt> {
-    let t = step as f64 * clocks.dt_s;
-    // 3. Sample.
-    if step.is_multiple_of(clocks.sensor_every) && step > 0 {
+    ticks: Ticks,
+    next_frame: u64,
+    last: Pose2,
+    path_length: f64,
+    /// Paused at a control tick of `step`: its time-limit check and move follow the command.
+    mid_step: bool,
+    end: Option<RunEnd>,
+}
+
+impl Core {
+    /// A run of `body` from the pose it was placed at, on `clocks`.
+    pub fn new(clocks: &Clocks, body: &Body) -> Core {
+        let samples_per_tick = (clocks.control_every / clocks.sensor_every).max(1) as usize;
+        Core {
+            step: 0,
+            ticks: Ticks {
+                samples: Vec::with_capacity(samples_per_tick + 1),
+                state: "start",
+                pending: None,
+            },
+            next_frame: 0,
+            // The path begins at the pose the body was placed at, as given (a rapier body keeps
+            // its pose in f32).
+            last: body.start_pose(),
+            path_length: 0.0,
+            mid_step: false,
+            end: None,
+        }
+    }
+
+    /// The physics steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// The length of the body centre's path so far, m.
+    pub fn path_length_m(&self) -> f64 {
+        self.path_length
+    }
+
+    /// How the run ended, once it has.
+    pub fn end(&self) -> Option<&RunEnd> {
+        self.end.as_ref()
+    }
+
+    /// The samples of the tick the run is paused at (empty at the first tick, at time 0).
+    pub fn observation(&self, clocks: &Clocks) -> Observation<'_> {
+        Observation {
+            t_s: self.step as f64 * clocks.dt_s,
+            samples_v: &self.ticks.samples,
+        }
+    }
+
+    /// Ends the run with `outcome` at the current step.
+    fn finish(
+        &mut self,
+        clocks: &Clocks,
+        body: &Body,
+        outcome: Outcome,
+        time_to_source_s: Option<f64>,
+        numerical_error: Option<&'static str>,
+        controller_error: Option<ControllerFailure>,
+    ) -> Pause {
+        let end = RunEnd {
+            outcome,
+            steps: self.step,
+            end_time_s: self.step as f64 * clocks.dt_s,
+            time_to_source_s,
+            path_length_m: self.path_length,
+            end: body.pose(),
+            numerical_error: numerical_error.map(|module| NumericalError {
+                step: self.step,
+                t_s: self.step as f64 * clocks.dt_s,
+                module,
+            }),
+            controller_error,
+        };
+        self.end = Some(end.clone());
+        Pause::End(end)
+    }
+
+    /// Runs physics steps until the next control tick of a controller-driven body (the
+    /// returned [`Pause::Tick`]) or the end of the run. Without a plume (a body reading an
+    /// [`OdourField`]) the sense phase and [`Observer::on_plume`] are skipped; a behaviour or a
+    /// live odour needs one (it then senses nothing). After the end it returns the same end.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance(
+        &mut self,
+        arena: &Arena,
+        mut plume: Option<&mut Plume>,
+        clocks: &Clocks,
+        rules: &Rules,
+        body: &mut Body,
+        mut senses: Senses<'_, '_>,
+        observers: &mut [&mut dyn Observer],
+    ) -> Pause {
+        if let Some(end) = &self.end {
+            return Pause::End(end.clone());
+        }
+        let dt = clocks.dt_s;
+        let at_source = |p: Pose2| arena.distance_to_source(p.x_m, p.y_m) <= arena.success_radius_m;
+        loop {
+            let step = self.step;
+            let t = step as f64 * dt;
+            if !self.mid_step {
+                // 1. Sense.
+                if step.is_multiple_of(clocks.plume_every)
+                    && let Some(plume) = plume.as_deref_mut()
+                    && let Err(module) = sense(
+                        t,
+                        clocks.plume_dt_s(),
+                        plume,
+                        Some((body, &mut senses)),
+                        observers,
+                    )
+                {
+                    return self.finish(
+                        clocks,
+                        body,
+                        Outcome::NumericalError,
+                        None,
+                        Some(module),
+                        None,
+                    );
+                }
+                // 2. The camera.
+                if let Some(hz) = rules.camera_hz.filter(|hz| *hz > 0.0)
+                    && t + 1e-9 >= self.next_frame as f64 / hz
+                {
+                    let p = body.pose();
+                    for o in observers.iter_mut() {
+                        o.on_frame(self.next_frame, t, p);
+                    }
+                    self.next_frame += 1;
+                    if rules.success == SuccessCheck::AtCameraFrames && at_source(p) {
+                        return self.finish(clocks, body, Outcome::Success, Some(t), None, None);
+                    }
+                }
+                if let Senses::Odour(odour) = &mut senses {
+                    // 3. Sample.
+                    if let Err(module) = self.sample(step, clocks, body, odour, observers) {
+                        return self.finish(
+                            clocks,
+                            body,
+                            Outcome::NumericalError,
+                            None,
+                            Some(module),
+                            None,
+                        );
+                    }
+                    // 4. Control: the caller answers the tick.
+                    if step.is_multiple_of(clocks.control_every) {
+                        self.mid_step = true;
+                        return Pause::Tick;
+                    }
+                }
+            }
+            self.mid_step = false;
+            if step >= clocks.total_steps {
+                return self.finish(clocks, body, Outcome::Timeout, None, None, None);
+            }
+            // 5. Move.
+            if let Senses::Behaviour(b) = &mut senses {
+                body.command(b.command(t, dt));
+            }
+            if let Some((at, v)) = self.ticks.pending
+                && step >= at
+            {
+                body.command(v);
+                self.ticks.pending = None;
+            }
+            body.step(arena, dt);
+            self.step += 1;
+            if !body.is_finite() {
+                return self.finish(
+                    clocks,
+                    body,
+                    Outcome::NumericalError,
+                    None,
+                    Some("world"),
+                    None,
+                );
+            }
+            let p = body.pose();
+            self.path_length += (p.x_m - self.last.x_m).hypot(p.y_m - self.last.y_m);
+            self.last = p;
+            if rules.success == SuccessCheck::AfterEachStep && at_source(p) {
+                let t_end = self.step as f64 * dt;
+                return self.finish(clocks, body, Outcome::Success, Some(t_end), None, None);
+            }
+            if arena.field.boundary == Boundary::Open && !arena.field.contains(p.x_m, p.y_m) {
+                return self.finish(clocks, body, Outcome::LeftField, None, None, None);
+            }
+        }
+    }
+
+    /// Phase 3 of physics step `step` for a controller-driven body: the ADC reads the odour at
+    /// the sensor (every sensor period, from step 1). A non-finite reading is `Err("sensor")`.
+    #[inline]
+    fn sample(
+        &mut self,
+        step: u64,
+        clocks: &Clocks,
+        body: &Body,
+        odour: &mut Odour<'_>,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), &'static str> {
+        if !(step.is_multiple_of(clocks.sensor_every) && step > 0) {
+            return Ok(());
+        }
+        let t = step as f64 * clocks.dt_s;
         let (v, finite) = match odour {
-            // The ADC turns a NaN into count 0 (a float-to-int cast saturates), so the
-            // analog state is checked too, or a broken sensor would read as clean air.
+            // The ADC turns a NaN into count 0 (a float-to-int cast saturates), so the analog
+            // state is checked too, or a broken sensor would read as clean air.
             Odour::Live { sensor, noise } => {
                 let v = sensor.sample(noise);
                 (v, v.is_finite() && sensor.volts().is_finite())
@@ -354,45 +561,74 @@ fn sample_and_control(
             }
         };
         if !finite {
-            return Err(Halt::NonFinite("sensor"));
+            return Err("sensor");
         }
-        ticks.samples.push(v);
+        self.ticks.samples.push(v);
         let sample = Sample {
             t_s: t,
             pose: body.pose(),
             volts: v,
-            state: ticks.state,
+            state: self.ticks.state,
         };
         for o in observers.iter_mut() {
             o.on_sample(&sample);
         }
+        Ok(())
     }
-    // 4. Control: the controller sees the samples since its last tick.
-    if step.is_multiple_of(clocks.control_every) {
-        let motion = match controller.try_tick(&Observation {
-            t_s: t,
-            samples_v: &ticks.samples,
-        }) {
-            Ok(motion) => motion,
-            Err(failure) => return Err(Halt::Controller(failure)),
-        };
-        ticks.samples.clear();
-        if !motion.velocity.is_finite() {
-            return Err(Halt::NonFinite("controller"));
+
+    /// Answers the control tick the run is paused at with the controller's motion (or its
+    /// failure, which ends the run as [`Outcome::ControllerError`]): the body takes it up at
+    /// once or after the motion's delay. A non-finite velocity ends the run as a numerical
+    /// error of the `controller`. No effect unless the run is paused at a tick.
+    pub fn command(
+        &mut self,
+        answer: Result<Motion, ControllerFailure>,
+        clocks: &Clocks,
+        body: &mut Body,
+        observers: &mut [&mut dyn Observer],
+    ) {
+        if !self.mid_step || self.end.is_some() {
+            return;
         }
-        ticks.state = motion.state;
+        let motion = match answer {
+            Ok(motion) => motion,
+            Err(failure) => {
+                self.finish(
+                    clocks,
+                    body,
+                    Outcome::ControllerError,
+                    None,
+                    None,
+                    Some(failure),
+                );
+                return;
+            }
+        };
+        self.ticks.samples.clear();
+        if !motion.velocity.is_finite() {
+            self.finish(
+                clocks,
+                body,
+                Outcome::NumericalError,
+                None,
+                Some("controller"),
+                None,
+            );
+            return;
+        }
+        let t = self.step as f64 * clocks.dt_s;
+        self.ticks.state = motion.state;
         for o in observers.iter_mut() {
             o.on_command(t, &motion);
         }
         if motion.delay_s > 0.0 {
             let later = (motion.delay_s / clocks.dt_s).ceil() as u64;
-            ticks.pending = Some((step + later, motion.velocity));
+            self.ticks.pending = Some((self.step + later, motion.velocity));
         } else {
-            ticks.pending = None;
+            self.ticks.pending = None;
             body.command(motion.velocity);
         }
     }
-    Ok(())
 }
 
 /// Runs `body`, driven by `driver`, in `arena` with `plume` until the rules end it or the time
@@ -405,140 +641,51 @@ pub fn run_agent(
     clocks: &Clocks,
     rules: &Rules,
     body: &mut Body,
-    mut driver: Driver<'_>,
+    driver: Driver<'_>,
     observers: &mut [&mut dyn Observer],
 ) -> RunEnd {
-    let dt = clocks.dt_s;
-    let plume_dt = clocks.plume_dt_s();
-    if let Driver::Controller {
-        controller,
-        setup,
-        rng,
-        ..
-    } = &mut driver
-    {
-        controller.reset(setup, rng.clone());
-    }
-    let samples_per_tick = (clocks.control_every / clocks.sensor_every).max(1) as usize;
-    let mut ticks = Ticks {
-        samples: Vec::with_capacity(samples_per_tick + 1),
-        state: "start",
-        pending: None,
-    };
-    let open = arena.field.boundary == Boundary::Open;
-    let camera = rules.camera_hz.filter(|hz| *hz > 0.0);
-    let mut next_frame: u64 = 0;
-    // The path begins at the pose the body was placed at, as given (a rapier body keeps its
-    // pose in f32).
-    let mut last = body.start_pose();
-    let mut path_length = 0.0;
-    let mut outcome = Outcome::Timeout;
-    let mut time_to_source = None;
-    let mut numerical_error = None;
-    let mut controller_error = None;
-    let mut step: u64 = 0;
-    let at_source = |p: Pose2| arena.distance_to_source(p.x_m, p.y_m) <= arena.success_radius_m;
-    let mut fail = |step: u64, module: &'static str| {
-        numerical_error = Some(NumericalError {
-            step,
-            t_s: step as f64 * dt,
-            module,
-        });
-    };
-
-    loop {
-        let t = step as f64 * dt;
-        // 1. Sense.
-        if step.is_multiple_of(clocks.plume_every)
-            && let Some(plume) = plume.as_deref_mut()
-            && let Err(module) = sense(t, plume_dt, plume, Some((body, &mut driver)), observers)
-        {
-            fail(step, module);
-            outcome = Outcome::NumericalError;
-            break;
-        }
-        // 2. The camera.
-        if let Some(hz) = camera
-            && t + 1e-9 >= next_frame as f64 / hz
-        {
-            let p = body.pose();
-            for o in observers.iter_mut() {
-                o.on_frame(next_frame, t, p);
-            }
-            next_frame += 1;
-            if rules.success == SuccessCheck::AtCameraFrames && at_source(p) {
-                outcome = Outcome::Success;
-                time_to_source = Some(t);
-                break;
+    let mut core = Core::new(clocks, body);
+    match driver {
+        Driver::Controller {
+            controller,
+            setup,
+            rng,
+            mut odour,
+        } => {
+            controller.reset(&setup, rng);
+            loop {
+                let senses = Senses::Odour(&mut odour);
+                match core.advance(
+                    arena,
+                    plume.as_deref_mut(),
+                    clocks,
+                    rules,
+                    body,
+                    senses,
+                    observers,
+                ) {
+                    Pause::Tick => {
+                        let answer = controller.try_tick(&core.observation(clocks));
+                        core.command(answer, clocks, body, observers);
+                    }
+                    Pause::End(end) => return end,
+                }
             }
         }
-        if let Driver::Controller {
-            controller, odour, ..
-        } = &mut driver
-            && let Err(halt) = sample_and_control(
-                step,
+        Driver::Behaviour(b) => loop {
+            let senses = Senses::Behaviour(&mut *b);
+            if let Pause::End(end) = core.advance(
+                arena,
+                plume.as_deref_mut(),
                 clocks,
+                rules,
                 body,
-                &mut **controller,
-                odour,
-                &mut ticks,
+                senses,
                 observers,
-            )
-        {
-            match halt {
-                Halt::NonFinite(module) => {
-                    fail(step, module);
-                    outcome = Outcome::NumericalError;
-                }
-                Halt::Controller(failure) => {
-                    controller_error = Some(failure);
-                    outcome = Outcome::ControllerError;
-                }
+            ) {
+                return end;
             }
-            break;
-        }
-        if step >= clocks.total_steps {
-            break;
-        }
-        // 5. Move.
-        if let Driver::Behaviour(b) = &mut driver {
-            body.command(b.command(t, dt));
-        }
-        if let Some((at, v)) = ticks.pending
-            && step >= at
-        {
-            body.command(v);
-            ticks.pending = None;
-        }
-        body.step(arena, dt);
-        step += 1;
-        if !body.is_finite() {
-            fail(step, "world");
-            outcome = Outcome::NumericalError;
-            break;
-        }
-        let p = body.pose();
-        path_length += (p.x_m - last.x_m).hypot(p.y_m - last.y_m);
-        last = p;
-        if rules.success == SuccessCheck::AfterEachStep && at_source(p) {
-            outcome = Outcome::Success;
-            time_to_source = Some(step as f64 * dt);
-            break;
-        }
-        if open && !arena.field.contains(p.x_m, p.y_m) {
-            outcome = Outcome::LeftField;
-            break;
-        }
-    }
-    RunEnd {
-        outcome,
-        steps: step,
-        end_time_s: step as f64 * dt,
-        time_to_source_s: time_to_source,
-        path_length_m: path_length,
-        end: body.pose(),
-        numerical_error,
-        controller_error,
+        },
     }
 }
 

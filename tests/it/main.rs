@@ -17,6 +17,7 @@ mod controls;
 mod dataset_moth;
 mod dataset_pipeline;
 mod docs;
+mod episode;
 mod external;
 mod foreign_robots;
 mod fuzz_regressions;

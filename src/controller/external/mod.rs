@@ -196,12 +196,19 @@ pub struct StateLabels(Mutex<Vec<&'static str>>);
 
 impl StateLabels {
     fn get(&self, label: &str) -> &'static str {
+        self.intern(label, "external")
+    }
+
+    /// The label `label` as a `'static` one, kept for the life of these labels; `otherwise`
+    /// once 64 distinct labels are kept, or for a label that is not 1 to 24 characters of
+    /// letters, digits, `_` and `-`.
+    pub fn intern(&self, label: &str, otherwise: &'static str) -> &'static str {
         let mut v = self.0.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(l) = v.iter().find(|l| **l == label) {
             return l;
         }
         if v.len() >= 64 || !protocol::valid_state(label) {
-            return "external";
+            return otherwise;
         }
         let l: &'static str = Box::leak(label.to_string().into_boxed_str());
         v.push(l);
