@@ -18,9 +18,10 @@
 //!   (GP, P-Moth, Casting, random, a user's program);
 //! - [`plume`]: the plume's physics only: the wind (fan, meander, flow round obstacles) and the
 //!   odour filaments (ppm), one `step(dt)`; [`world`]: the rapier2d world of one robot trial;
-//! - [`trial`]: the stepping core ([`trial::run_agent`], [`trial::run_environment`]) and its
-//!   trials: the robot ([`trial::run_trial`]) and the moth-scale point agent
-//!   ([`trial::run_point_trial`]), from (arena, body, controller, seeds) to an outcome;
+//! - [`trial`]: the stepping core ([`trial::run_agent`], [`trial::run_environment`],
+//!   [`trial::Core`]) and its trials: the robot ([`trial::run_trial`]) and the moth-scale point
+//!   agent ([`trial::run_point_trial`]), from (arena, body, controller, seeds) to an outcome,
+//!   and [`trial::Episode`], one trial stepped from outside a command per control tick;
 //! - [`dataset`]: the paper's training pipeline: wind tunnel, sensor array, synthetic moth (a
 //!   [`trial::Behaviour`]), appendices A-B, mirror images, the model's own statistics
 //!   ([`dataset::explains`]); [`report`]: SVG figures and CSV writers, drawn from plain inputs

@@ -24,6 +24,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Union
 
+import numpy as np
+
 from . import _core
 from ._core import (
     ArenaFile,
@@ -168,15 +170,22 @@ def _controller_object(controller) -> Optional[object]:
     return controller
 
 
+def _with_state_array(trajectory: Optional[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
+    """The trajectory with its state labels as a NumPy array of str, like its other columns."""
+    if trajectory is not None:
+        trajectory["state"] = np.asarray(trajectory["state"], dtype=str)
+    return trajectory
+
+
 class Trial:
     """One finished trial: its ``record`` (the ``trials.jsonl`` row, as a dict), its
     ``outcome`` and its ``trajectory`` (NumPy arrays ``t_s``, ``x_m``, ``y_m``,
-    ``heading_rad``, ``volts`` and a list ``state``, one entry per sensor sample)."""
+    ``heading_rad``, ``volts`` and ``state``, one entry per sensor sample)."""
 
     def __init__(self, record: Dict[str, Any], outcome: str, trajectory: Optional[Dict[str, Any]]):
         self.record = record
         self.outcome = outcome
-        self.trajectory = trajectory
+        self.trajectory = _with_state_array(trajectory)
 
     @property
     def success(self) -> bool:

@@ -48,7 +48,7 @@ except ImportError as e:  # pragma: no cover - only without the optional depende
         "cpt_arena.gym needs gymnasium: pip install 'gymnasium==1.4.0' (or the module's [gym] extra)"
     ) from e
 
-from . import _arena_path, _core, _file, _odour, data_path
+from . import _arena_path, _core, _file, _odour, _with_state_array, data_path
 
 #: The registered environments: id -> (arena, body).
 ENVIRONMENTS = {
@@ -212,8 +212,8 @@ class PlumeTrackingEnv(gymnasium.Env):
 
     def trajectory(self) -> Dict[str, Any]:
         """The episode's trajectory so far (``record=True``): NumPy arrays ``t_s``, ``x_m``,
-        ``y_m``, ``heading_rad``, ``volts`` and a list ``state``, one per sensor sample."""
-        return self._core.trajectory()
+        ``y_m``, ``heading_rad``, ``volts`` and ``state``, one per sensor sample."""
+        return _with_state_array(self._core.trajectory())
 
     def render(self):
         if self.render_mode != "rgb_array":

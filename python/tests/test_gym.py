@@ -70,7 +70,7 @@ def test_the_gp_experts_actions_give_the_binarys_trajectory(tmp_path):
         for i in range(len(t["t_s"]))
     ]
     assert ours == csv
-    assert "gp" in t["state"] and len(t["t_s"]) > 20
+    assert "gp" in set(t["state"]) and len(t["t_s"]) > 20
     trial = json.loads((tmp_path / "run" / "trial.json").read_text())
     assert info["outcome"] == trial["outcome"]
     assert info["record"]["path_length_m"] == trial["path_length_m"]

@@ -86,7 +86,7 @@ def test_a_python_controller_gives_the_external_programs_rows(tmp_path):
     )
     trial = cpt_arena.run_trial("robot-open", controller=Upwind(), seed=2)
     states = [l.rsplit(",", 1)[1] for l in (tmp_path / "one" / "trajectory.csv").read_text().splitlines()[1:]]
-    assert trial.trajectory["state"] == states
+    assert list(trial.trajectory["state"]) == states
 
 
 class Failing(cpt_arena.Controller):
