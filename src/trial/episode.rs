@@ -177,16 +177,8 @@ impl Episode {
     /// [`Episode::observation`], then answer with [`Episode::command`]) or to the end of the
     /// trial ([`Pause::End`], returned again by every later call).
     pub fn advance(&mut self) -> Pause {
-        let mut observers: [&mut dyn Observer; 1];
-        let observers: &mut [&mut dyn Observer] = match &mut self.recorder {
-            Some(r) => {
-                observers = [r];
-                &mut observers
-            }
-            None => &mut [],
-        };
         let rules = Rules::ROBOT;
-        match &mut self.sensed {
+        with_recorder(&mut self.recorder, |observers| match &mut self.sensed {
             Sensed::Live(odour) => self.core.advance(
                 &self.arena,
                 self.plume.as_mut(),
@@ -218,23 +210,17 @@ impl Episode {
                     observers,
                 )
             }
-        }
+        })
     }
 
     /// Answers the tick the episode is paused at: the motion the body holds over the next
     /// control period, or a failure (which ends the trial as `controller_error`). No effect
     /// unless paused at a tick.
     pub fn command(&mut self, answer: Result<Motion, ControllerFailure>) {
-        let mut observers: [&mut dyn Observer; 1];
-        let observers: &mut [&mut dyn Observer] = match &mut self.recorder {
-            Some(r) => {
-                observers = [r];
-                &mut observers
-            }
-            None => &mut [],
-        };
-        self.core
-            .command(answer, &self.clocks, &mut self.body, observers);
+        with_recorder(&mut self.recorder, |observers| {
+            self.core
+                .command(answer, &self.clocks, &mut self.body, observers)
+        });
     }
 
     /// The samples of the tick the episode is paused at, V, oldest first (none at the first
@@ -314,6 +300,17 @@ impl Episode {
             TrialResult::from_run(&self.arena, self.start, end, self.trajectory().to_vec());
         result.wheel_factors = self.wheel_factors;
         Some(result)
+    }
+}
+
+/// Calls `f` with the episode's observers: its trajectory recorder, when it keeps one.
+fn with_recorder<T>(
+    recorder: &mut Option<TrajectoryRecorder>,
+    f: impl FnOnce(&mut [&mut dyn Observer]) -> T,
+) -> T {
+    match recorder {
+        Some(r) => f(&mut [r as &mut dyn Observer]),
+        None => f(&mut []),
     }
 }
 

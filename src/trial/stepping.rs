@@ -417,6 +417,18 @@ impl Core {
         Pause::End(end)
     }
 
+    /// Ends the run as a numerical error that appeared in `module` at the current step.
+    fn non_finite(&mut self, clocks: &Clocks, body: &Body, module: &'static str) -> Pause {
+        self.finish(
+            clocks,
+            body,
+            Outcome::NumericalError,
+            None,
+            Some(module),
+            None,
+        )
+    }
+
     /// Runs physics steps until the next control tick of a controller-driven body (the
     /// returned [`Pause::Tick`]) or the end of the run. Without a plume (a body reading an
     /// [`OdourField`]) the sense phase and [`Observer::on_plume`] are skipped; a behaviour or a
@@ -452,14 +464,7 @@ impl Core {
                         observers,
                     )
                 {
-                    return self.finish(
-                        clocks,
-                        body,
-                        Outcome::NumericalError,
-                        None,
-                        Some(module),
-                        None,
-                    );
+                    return self.non_finite(clocks, body, module);
                 }
                 // 2. The camera.
                 if let Some(hz) = rules.camera_hz.filter(|hz| *hz > 0.0)
@@ -477,14 +482,7 @@ impl Core {
                 if let Senses::Odour(odour) = &mut senses {
                     // 3. Sample.
                     if let Err(module) = self.sample(step, clocks, body, odour, observers) {
-                        return self.finish(
-                            clocks,
-                            body,
-                            Outcome::NumericalError,
-                            None,
-                            Some(module),
-                            None,
-                        );
+                        return self.non_finite(clocks, body, module);
                     }
                     // 4. Control: the caller answers the tick.
                     if step.is_multiple_of(clocks.control_every) {
