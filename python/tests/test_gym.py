@@ -22,6 +22,11 @@ def test_check_env_passes_for_every_registered_id(env_id):
     env.close()
 
 
+def test_an_id_that_names_the_module_imports_it():
+    env = gymnasium.make("cpt_arena.gym:cpt_arena/TunnelOpen-v0")
+    assert isinstance(env.unwrapped, PlumeTrackingEnv) and env.unwrapped.body == "point"
+
+
 def test_the_options_give_dict_observations_and_a_wind_frame_action():
     env = PlumeTrackingEnv("robot-open", observe_pose=True, observe_wind=True, action_frame="wind")
     check_env(env)

@@ -1,6 +1,10 @@
 """The module's loaders, trials and batches against the binary's own files."""
 import json
 import math
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -136,3 +140,22 @@ def test_an_interrupted_batch_keeps_its_finished_trials_and_resumes(tmp_path):
         "robot-open", controller=Interrupting(), seed=3, trials=6, out=out, resume=True
     )
     assert len(batch) == 6 and [r["index"] for r in batch.rows] == list(range(6))
+
+
+def test_ctrl_c_stops_a_batch_after_flushing_its_finished_trials(tmp_path):
+    out = tmp_path / "b"
+    script = (
+        "import cpt_arena\n"
+        f"cpt_arena.run_batch('robot-open', controller='pmoth', trials=20000, seed=1, jobs=1, out={str(out)!r})\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    rows = out / "trials.jsonl"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not rows.exists() or rows.stat().st_size == 0):
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode != 0 and "KeyboardInterrupt" in err, err
+    lines = rows.read_text().splitlines()
+    assert 1 <= len(lines) < 20000
+    assert [json.loads(line)["index"] for line in lines] == list(range(len(lines)))
