@@ -2,7 +2,7 @@
 """A random policy and the built-in GP through the Gymnasium environment (trains nothing).
 
     pip install ./python gymnasium==1.4.0        # once, from the repository
-    python3 examples/python/random_and_gp.py [--seed 1] [--env cpt_arena/RobotOpen-v0] [--out paths.png]
+    python3 examples/python/random_and_gp.py [--seed 3] [--env cpt_arena/RobotOpen-v0] [--out paths.png]
 
 Runs one episode with uniformly random actions and one with the GP expert's actions on the
 same seed (the same plume, start and wheels), prints how each ended, and plots both paths
@@ -31,7 +31,7 @@ def episode(env, seed, policy):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--env", default="cpt_arena/RobotOpen-v0", help="a registered id")
-    ap.add_argument("--seed", type=int, default=1, help="the trial's master seed")
+    ap.add_argument("--seed", type=int, default=3, help="the trial's master seed")
     ap.add_argument("--out", default="paths.png", help="the figure (PNG), with matplotlib")
     args = ap.parse_args()
 
