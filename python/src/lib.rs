@@ -19,7 +19,7 @@ use cpt_arena::arena::{Arena, Boundary, ValidArena};
 use cpt_arena::controller::external::StateLabels;
 use cpt_arena::controller::{Controller, ControllerFailure, ControllerSetup, Motion, Observation};
 use cpt_arena::experiment::batch::{BatchOptions, Experiment, Shard, read_rows, run_batch};
-use cpt_arena::experiment::rebuild::OdourCache;
+use cpt_arena::experiment::rebuild::{OdourCache, RebuildError};
 use cpt_arena::experiment::{BodySpec, ControllerKind, OdourInput, Setup};
 use cpt_arena::gp::GpModel;
 use cpt_arena::motion::{BodyVelocity, Rot2};
@@ -565,6 +565,11 @@ fn build_setup(args: &SetupArgs, custom: Option<Py<PyAny>>, py: Python<'_>) -> P
         setup = setup.with_start(start).map_err(err)?;
     }
     if let Some((mode, record)) = &args.odour {
+        if !args.point_agent {
+            return Err(bad(
+                "a recorded odour is sensed by the point agent only (point_agent=True)",
+            ));
+        }
         if !matches!(mode.as_str(), "replay" | "mean") {
             return Err(bad(format!(
                 "unknown odour `{mode}` (choose replay or mean, with a record)"
@@ -575,7 +580,13 @@ fn build_setup(args: &SetupArgs, custom: Option<Py<PyAny>>, py: Python<'_>) -> P
             record: InputFile::hash(record)
                 .map_err(|e| bad(format!("{}: {e}", record.display())))?,
         };
-        let field = OdourCache::new().field(&setup.arena, &input).map_err(err)?;
+        let field = OdourCache::new()
+            .field(&setup.arena, &input)
+            .map_err(|e| match e {
+                // Said of a record to replay: no re-simulation is involved here.
+                RebuildError::Cannot(why) => bad(why),
+                other => err(other),
+            })?;
         setup = setup.with_odour(field, input).map_err(err)?;
     }
     Ok(Built { setup, interrupt })

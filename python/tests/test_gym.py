@@ -110,3 +110,18 @@ def test_a_thousand_steps_allocate_no_growing_memory(env_id):
     tracemalloc.stop()
     assert after - before < 64 * 1024, f"Python objects grew by {after - before} bytes"
     assert after_rss - before_rss < 4 * 1024 * 1024, f"the process grew by {after_rss - before_rss} bytes"
+
+
+def test_the_point_agent_senses_a_recorded_odour_when_given_one(tmp_path):
+    from test_module import pulsing_array_record
+
+    record = pulsing_array_record(tmp_path / "array.csv")
+    env = PlumeTrackingEnv("tunnel-open", "point", odour="replay", odour_record=str(record))
+    check_env(env)
+    seen = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=4)
+        frames = [obs] + [env.step(np.array([0.01, 0.0, 0.0]))[0] for _ in range(40)]
+        seen.append(np.concatenate(frames))
+    assert np.array_equal(seen[0], seen[1])
+    assert seen[0].min() >= 0.12 - 1e-6 and seen[0].max() <= 0.72 + 1e-6

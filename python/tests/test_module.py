@@ -159,3 +159,40 @@ def test_ctrl_c_stops_a_batch_after_flushing_its_finished_trials(tmp_path):
     lines = rows.read_text().splitlines()
     assert 1 <= len(lines) < 20000
     assert [json.loads(line)["index"] for line in lines] == list(range(len(lines)))
+
+
+def pulsing_array_record(path, seconds=10.0):
+    """An array record of the tunnel's 45 sensors (`frame,t_s,s00..s44`, V at 15 Hz): clean air
+    everywhere, with a pulse every 2 s on the middle row of sensors."""
+    lines = ["frame,t_s," + ",".join(f"s{k:02}" for k in range(45))]
+    for f in range(int(seconds * 15)):
+        t = f / 15.0
+        pulse = max(0.0, math.sin(math.pi * t))
+        volts = [0.12 + (0.6 * pulse if k % 5 == 2 else 0.0) for k in range(45)]
+        lines.append(f"{f},{t:.4f}," + ",".join(f"{v:.4f}" for v in volts))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_recorded_odour_is_sensed_instead_of_the_plume_and_hashed_in_the_row(tmp_path):
+    import hashlib
+
+    record = pulsing_array_record(tmp_path / "array.csv")
+    runs = [
+        cpt_arena.run_trial(
+            "tunnel-open", controller="pmoth", point_agent=True, seed=2,
+            odour="replay", odour_record=record,
+        )
+        for _ in range(2)
+    ]
+    assert runs[0].record == runs[1].record
+    digest = hashlib.sha256(record.read_bytes()).hexdigest()
+    assert runs[0].record["inputs"]["odour_record"] == digest
+    volts = runs[0].trajectory["volts"]
+    assert volts.min() >= 0.12 - 1e-6 and volts.max() <= 0.72 + 1e-6
+    live = cpt_arena.run_trial("tunnel-open", controller="pmoth", point_agent=True, seed=2)
+    assert "odour_record" not in live.record["inputs"] or live.record["inputs"]["odour_record"] is None
+    with pytest.raises(cpt_arena.Error, match="odour_record"):
+        cpt_arena.run_trial("tunnel-open", point_agent=True, odour="replay")
+    with pytest.raises(cpt_arena.Error, match="point agent"):
+        cpt_arena.run_trial("robot-open", controller="pmoth", odour="mean", odour_record=record)
