@@ -16,7 +16,7 @@ Spaces (SI units):
   (or the point agent's speed limit) do.
 - **observation**: the last ``window`` sensor samples, V, oldest first (4 on both bodies:
   one control period of the robot, the GP model's sliding window for the point agent); before
-  the first sample, the sensor's clean-air output at the start. With ``observe_pose`` or
+  the first sample, what the sensor reads at the start (unsampled). With ``observe_pose`` or
   ``observe_wind`` it is a dict with ``volts``, ``pose`` (x m, y m, heading rad in
   [-pi, pi)) and ``wind`` (the flow at the body, m/s, arena frame).
 - **reward** (default, :func:`shaped_reward`): 10 per metre of progress toward the source

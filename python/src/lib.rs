@@ -964,8 +964,8 @@ impl Stepper {
         self.lock().expert.as_ref().map(|(n, _)| n.clone())
     }
 
-    /// The last `window` sensor samples, V, oldest first (before the first sample: the sensor's
-    /// clean-air output at the start).
+    /// The last `window` sensor samples, V, oldest first (before the first sample: what the
+    /// sensor reads at the start, unsampled).
     fn window<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.lock().window)
     }

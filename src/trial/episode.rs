@@ -259,11 +259,26 @@ impl Episode {
         self.plume.as_ref()
     }
 
-    /// The sensor's analog output now, V (None for a body reading a field).
+    /// What the sensor reads now without sampling it, V: the live sensor's analog output, or
+    /// the field's value at the sensor inlet (None only for a live odour without a sensor).
     pub fn sensor_volts(&self) -> Option<f64> {
         match &self.sensed {
             Sensed::Live(Odour::Live { sensor, .. }) => Some(sensor.volts()),
-            _ => None,
+            Sensed::Live(Odour::Field(field)) => {
+                let (x, y) = self.body.sensor_position();
+                Some(field.volts(self.t_s(), x, y))
+            }
+            Sensed::Field { field, offset_s } => {
+                let (x, y) = self.body.sensor_position();
+                let shifted = PhaseShifted {
+                    field: field.as_ref(),
+                    offset_s: offset_s.unwrap_or(0.0),
+                };
+                Some(match offset_s {
+                    Some(_) => shifted.volts(self.t_s(), x, y),
+                    None => field.volts(self.t_s(), x, y),
+                })
+            }
         }
     }
 
