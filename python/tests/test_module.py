@@ -144,7 +144,11 @@ def test_an_interrupted_batch_keeps_its_finished_trials_and_resumes(tmp_path):
 
 def test_ctrl_c_stops_a_batch_after_flushing_its_finished_trials(tmp_path):
     out = tmp_path / "b"
+    # Python raises KeyboardInterrupt on SIGINT only when the signal was not ignored at its
+    # start (a child of a background job inherits SIG_IGN): install the default handler.
     script = (
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import cpt_arena\n"
         f"cpt_arena.run_batch('robot-open', controller='pmoth', trials=20000, seed=1, jobs=1, out={str(out)!r})\n"
     )
