@@ -269,15 +269,13 @@ impl Episode {
                 Some(field.volts(self.t_s(), x, y))
             }
             Sensed::Field { field, offset_s } => {
+                // A field without a period has no offset, and reads unshifted either way.
                 let (x, y) = self.body.sensor_position();
                 let shifted = PhaseShifted {
                     field: field.as_ref(),
                     offset_s: offset_s.unwrap_or(0.0),
                 };
-                Some(match offset_s {
-                    Some(_) => shifted.volts(self.t_s(), x, y),
-                    None => field.volts(self.t_s(), x, y),
-                })
+                Some(shifted.volts(self.t_s(), x, y))
             }
         }
     }
