@@ -77,8 +77,12 @@ pub struct WindowGp {
     alpha: Vec<f64>,
 }
 
+/// A Cholesky factor `K = L L^T`: `L` row by row, and its transpose (so that both triangular
+/// solves read along rows, in the order of the sums as written).
 struct Factor {
+    n: usize,
     chol: Vec<f64>,
+    upper: Vec<f64>,
 }
 
 /// `K = c exp(-|p - p'|^2 / 2 l^2) + (s + alpha) I`, and R (the RBF part without c).
@@ -88,15 +92,19 @@ fn kernel_matrix(pos: &[(f64, f64)], k: &Kernel, jitter: f64) -> (Vec<f64>, Vec<
     let mut kk = vec![0.0; n * n];
     let mut r = vec![0.0; n * n];
     let mut d2s = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..n {
-            let d2 = (pos[i].0 - pos[j].0).powi(2) + (pos[i].1 - pos[j].1).powi(2);
-            let rij = (-0.5 * d2 / (l * l)).exp();
-            r[i * n + j] = rij;
-            d2s[i * n + j] = d2;
-            kk[i * n + j] = k.constant * rij;
+    let rows = kk
+        .chunks_exact_mut(n)
+        .zip(r.chunks_exact_mut(n))
+        .zip(d2s.chunks_exact_mut(n));
+    for (i, ((krow, rrow), drow)) in rows.enumerate() {
+        let pi = pos[i];
+        for (((kij, rij), d2ij), pj) in krow.iter_mut().zip(rrow).zip(drow).zip(pos) {
+            let d2 = (pi.0 - pj.0).powi(2) + (pi.1 - pj.1).powi(2);
+            *rij = (-0.5 * d2 / (l * l)).exp();
+            *d2ij = d2;
+            *kij = k.constant * *rij;
         }
-        kk[i * n + i] += k.noise_level + DIAGONAL_ALPHA + jitter;
+        krow[i] += k.noise_level + DIAGONAL_ALPHA + jitter;
     }
     (kk, r, d2s)
 }
@@ -104,58 +112,65 @@ fn kernel_matrix(pos: &[(f64, f64)], k: &Kernel, jitter: f64) -> (Vec<f64>, Vec<
 /// Lower Cholesky factor in place (row-major); `None` when not positive definite.
 fn cholesky(mut a: Vec<f64>, n: usize) -> Option<Factor> {
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+        // Rows 0..=j are final once row j's diagonal is; the rows below take from row j.
+        let (done, below) = a.split_at_mut((j + 1) * n);
+        let row_j = &mut done[j * n..];
+        let mut d = row_j[j];
+        for ljk in &row_j[..j] {
+            d -= ljk * ljk;
         }
         if d <= 0.0 || !d.is_finite() {
             return None;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        row_j[j] = d;
+        row_j[j + 1..].fill(0.0);
+        let row_j = &row_j[..j];
+        for row_i in below.chunks_exact_mut(n) {
+            let mut s = row_i[j];
+            for (lik, ljk) in row_i[..j].iter().zip(row_j) {
+                s -= lik * ljk;
             }
-            a[i * n + j] = s / d;
-        }
-        for k in j + 1..n {
-            a[j * n + k] = 0.0;
+            row_i[j] = s / d;
         }
     }
-    Some(Factor { chol: a })
+    let mut upper = vec![0.0; n * n];
+    for (i, row) in a.chunks_exact(n).enumerate() {
+        for (k, lik) in row[..=i].iter().enumerate() {
+            upper[k * n + i] = *lik;
+        }
+    }
+    Some(Factor { n, chol: a, upper })
+}
+
+/// Solves L z = b in place, L lower triangular (row-major, n x n).
+fn solve_lower(chol: &[f64], n: usize, b: &mut [f64]) {
+    for (i, row) in chol.chunks_exact(n).enumerate() {
+        let (done, rest) = b.split_at_mut(i);
+        let mut s = rest[0];
+        for (l, bk) in row[..i].iter().zip(&*done) {
+            s -= l * bk;
+        }
+        rest[0] = s / row[i];
+    }
 }
 
 impl Factor {
-    fn n(&self) -> usize {
-        (self.chol.len() as f64).sqrt().round() as usize
-    }
-    /// Solves L z = b in place.
-    fn solve_lower(&self, b: &mut [f64]) {
-        let n = self.n();
-        for i in 0..n {
-            let mut s = b[i];
-            for (l, bk) in self.chol[i * n..i * n + i].iter().zip(&b[..i]) {
-                s -= l * bk;
-            }
-            b[i] = s / self.chol[i * n + i];
-        }
-    }
     /// Solves K x = b (K = L L^T) in place.
     fn solve(&self, b: &mut [f64]) {
-        let n = self.n();
-        self.solve_lower(b);
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for (k, bk) in b.iter().enumerate().skip(i + 1) {
-                s -= self.chol[k * n + i] * bk;
+        let n = self.n;
+        solve_lower(&self.chol, n, b);
+        for (i, row) in self.upper.chunks_exact(n).enumerate().rev() {
+            let (head, later) = b.split_at_mut(i + 1);
+            let mut s = head[i];
+            for (u, bk) in row[i + 1..].iter().zip(&*later) {
+                s -= u * bk;
             }
-            b[i] = s / self.chol[i * n + i];
+            head[i] = s / row[i];
         }
     }
     fn half_log_det(&self) -> f64 {
-        let n = self.n();
+        let n = self.n;
         (0..n).map(|i| self.chol[i * n + i].ln()).sum()
     }
 }
@@ -199,23 +214,24 @@ impl Window<'_> {
         // A = K^-1 Y; W = A A^T - F K^-1
         let mut w = vec![0.0; n * n];
         let mut fit = 0.0;
+        let mut a = vec![0.0; n];
         for yf in &self.y {
-            let mut a = yf.clone();
+            a.copy_from_slice(yf);
             f.solve(&mut a);
             fit += yf.iter().zip(&a).map(|(p, q)| p * q).sum::<f64>();
-            for i in 0..n {
-                for j in 0..n {
-                    w[i * n + j] += a[i] * a[j];
+            for (wrow, ai) in w.chunks_exact_mut(n).zip(&a) {
+                for (wij, aj) in wrow.iter_mut().zip(&a) {
+                    *wij += ai * aj;
                 }
             }
         }
         let mut e = vec![0.0; n];
         for j in 0..n {
-            e.iter_mut().for_each(|v| *v = 0.0);
+            e.fill(0.0);
             e[j] = 1.0;
             f.solve(&mut e);
-            for i in 0..n {
-                w[i * n + j] -= fr * e[i];
+            for (wrow, ei) in w.chunks_exact_mut(n).zip(&e) {
+                wrow[j] -= fr * ei;
             }
         }
         let lml = -0.5 * fit
@@ -223,13 +239,17 @@ impl Window<'_> {
             - 0.5 * fr * n as f64 * (2.0 * std::f64::consts::PI).ln();
         let l2 = k.length_scales[0].powi(2);
         let mut g = [0.0; 3];
-        for i in 0..n {
-            for j in 0..n {
-                let wr = w[i * n + j] * k.constant * r[i * n + j];
+        let rows = w
+            .chunks_exact(n)
+            .zip(r.chunks_exact(n))
+            .zip(d2.chunks_exact(n));
+        for (i, ((wrow, rrow), drow)) in rows.enumerate() {
+            for ((wij, rij), d2ij) in wrow.iter().zip(rrow).zip(drow) {
+                let wr = wij * k.constant * rij;
                 g[0] += wr;
-                g[1] += wr * d2[i * n + j] / l2;
+                g[1] += wr * d2ij / l2;
             }
-            g[2] += w[i * n + i] * k.noise_level;
+            g[2] += wrow[i] * k.noise_level;
         }
         g.iter_mut().for_each(|v| *v *= 0.5);
         Ok((lml, g))
@@ -459,10 +479,7 @@ impl WindowGp {
             })
             .collect();
         let mean: f64 = (0..n).map(|i| ks[i] * self.alpha[i * fr + frame]).sum();
-        let f = Factor {
-            chol: self.chol.clone(),
-        };
-        f.solve_lower(&mut ks);
+        solve_lower(&self.chol, n, &mut ks);
         let var = (self.kernel.constant + self.kernel.noise_level
             - ks.iter().map(|v| v * v).sum::<f64>())
         .max(0.0);

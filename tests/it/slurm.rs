@@ -167,6 +167,8 @@ TaskPlugin=task/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 SchedulerType=sched/builtin
+# The whole queue tested every second (SLURM's default, 60 s, leaves a merge waiting).
+SchedulerParameters=sched_interval=1,sched_min_interval=0
 AccountingStorageType=accounting_storage/none
 JobAcctGatherType=jobacct_gather/none
 JobCompType=jobcomp/none
@@ -401,23 +403,24 @@ impl Drop for Cluster {
                 std::thread::sleep(Duration::from_millis(100));
             }
         }
-        for pid_file in ["slurmd.pid", "slurmctld.pid", "munge/munged.pid"] {
-            let Some(pid) = std::fs::read_to_string(self.path(pid_file))
-                .ok()
-                .and_then(|s| s.trim().parse::<i32>().ok())
-            else {
-                continue;
-            };
-            let Some(pid) = rustix::process::Pid::from_raw(pid) else {
-                continue;
-            };
+        let pids: Vec<rustix::process::Pid> = ["slurmd.pid", "slurmctld.pid", "munge/munged.pid"]
+            .iter()
+            .filter_map(|f| std::fs::read_to_string(self.path(f)).ok())
+            .filter_map(|s| s.trim().parse::<i32>().ok())
+            .filter_map(rustix::process::Pid::from_raw)
+            .collect();
+        // All three stop at once; what has not stopped 10 s later is killed.
+        for &pid in &pids {
             let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
-            let start = Instant::now();
-            while Path::new(&format!("/proc/{}", pid.as_raw_nonzero())).exists()
-                && start.elapsed() < Duration::from_secs(10)
-            {
-                std::thread::sleep(Duration::from_millis(50));
-            }
+        }
+        let start = Instant::now();
+        let alive = |pid: &rustix::process::Pid| {
+            Path::new(&format!("/proc/{}", pid.as_raw_nonzero())).exists()
+        };
+        while pids.iter().any(alive) && start.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        for &pid in &pids {
             let _ = rustix::process::kill_process(pid, rustix::process::Signal::KILL);
         }
     }
