@@ -420,7 +420,7 @@ impl Drop for Cluster {
         while pids.iter().any(alive) && start.elapsed() < Duration::from_secs(10) {
             std::thread::sleep(Duration::from_millis(50));
         }
-        for &pid in &pids {
+        for &pid in pids.iter().filter(|p| alive(p)) {
             let _ = rustix::process::kill_process(pid, rustix::process::Signal::KILL);
         }
     }
